@@ -1,0 +1,46 @@
+# The two commands:  make demo  |  make test   (both set up from nothing first)
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+WS := ros2_ws
+PACKAGES := rig_core rig_sim_node smc_controller_node actuator_node
+PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' \
+                   \( -name '*.py' -o -name '*.yaml' -o -name '*.xml' -o -name '*.cfg' \
+                      -o -path '*/resource/*' \))
+ENV := source scripts/env.sh &&
+
+.PHONY: setup demo test bench clean
+
+setup: $(WS)/install/.built
+
+$(VENV)/.installed: requirements.txt
+	@$(PYTHON) -c 'import sys; v = sys.version_info[:2]; sys.exit(0 if v == (3, 11) else \
+	  "make setup: Python 3.11 is needed (the ROS 2 Jazzy wheels are cp311); $(PYTHON) is %d.%d" % v)'
+	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	@# (this machine's pip config names local indexes that may be absent: drop that noise)
+	set -o pipefail; $(VENV)/bin/python -m pip install --quiet --disable-pip-version-check \
+	  -r requirements.txt 2>&1 | { grep -v "^WARNING: Location 'file:" || true; }
+	touch $@
+
+$(WS)/install/.built: $(VENV)/.installed $(PACKAGE_FILES)
+	source $(VENV)/bin/activate && cd $(WS) && \
+	  colcon build --event-handlers console_cohesion- summary+ 2>&1 | tail -n 5
+	@# A package.xml that fails to parse makes colcon build a plain Python package
+	@# that nothing can find by name: insist on ament_python for every package.
+	@source $(VENV)/bin/activate && cd $(WS) && colcon list | awk \
+	  '$$3 != "(ros.ament_python)" {print "make setup: " $$1 " is not built as ament_python: " $$0; bad = 1} \
+	   END {exit bad}'
+	touch $@
+
+demo: setup
+	$(ENV) rigctl reproduce --out bags/reproduce
+	cat bags/reproduce/results.md
+
+test: setup
+	$(ENV) python -m pytest
+
+bench: setup
+	$(ENV) python bench/offline.py
+
+clean:
+	rm -rf $(WS)/build $(WS)/install $(WS)/log

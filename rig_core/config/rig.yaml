@@ -1,0 +1,51 @@
+# Parameters of the emulated Aberdeen drill-string rig: the one home of their values.
+#
+# Sources: "paper" = Suppression of drill-string stick-slip vibration by sliding
+# mode control (Sec. 4, 6, Table 1). "calibrated" = NOT in the paper (it takes them
+# from its refs [17, 42], unavailable here); chosen so that the model reproduces the
+# paper's qualitative results. Override them with your rig's own numbers.
+#
+# Every file given with --params (or --ros-args --params-file) may set any subset of
+# these keys, nested as here or as ROS 2 parameters (`/**: ros__parameters: ...`).
+
+plant:
+  J_t: 13.93        # kg m^2     top drive (motor + gearbox) inertia       paper, Sec. 4
+  J_b: 0.9          # kg m^2     BHA + bit inertia                          calibrated
+  c_t: 11.38        # N m s/rad  motor/gearbox viscous damping              paper, Sec. 4
+  c_d: 0.005        # N m s/rad  flexible-shaft damping                     paper, Sec. 4
+  k_d: 10.0         # N m/rad    flexible-shaft stiffness                   paper, Sec. 4
+
+bit:
+  W_b: 1790.0       # N          weight on bit                              paper (1.79 kN)
+  R: 0.05           # m          bit radius                                 calibrated
+  mu_s: 0.35        # -          static friction coefficient                calibrated
+  mu_k: 0.175       # -          kinetic friction coefficient               calibrated
+  d_c: 20.0         # s/(rad m)  Stribeck decay rate                        calibrated
+  mu_str: 0.5       # s/(rad m^2) viscous (Stribeck-effect) coefficient     calibrated
+
+actuator:
+  delay_s: 0.40         # s    converter transport delay tau               paper, Sec. 6
+  min_torque_nm: 22.62  # N m  floor T_min, null = none                    paper, Sec. 6
+  max_torque_nm: null   # N m  ceiling T_max (motor capacity), null = none
+
+controller:
+  omega_d: 3.1          # rad/s      desired bit speed                     paper, Fig. 4a
+  lambda: 0.8           # 1/s        sliding-surface parameter             paper, Fig. 4a
+  delta1: 0.01          # rad/s      switching boundary layer              paper, Sec. 5.2
+  delta2: 1.0e-5        # 1/rad      boundary-layer decay                  paper, Sec. 5.2
+  kappa: 1.0            # N m s/rad  proportional reaching gain            paper, Sec. 5.2
+  c_d_hat: 0.0051       # N m s/rad  estimate of c_d                       paper, Table 1
+  c_t_hat: 10.47        # N m s/rad  estimate of c_t                       paper, Table 1
+  k_d_hat: 10.0         # N m/rad    estimate of k_d                       paper, Table 1
+  J_t_hat: 13.92        # kg m^2     estimate of J_t                       paper, Table 1
+  eps_cd: 0.00255       # N m s/rad  bound on |c_d^ - c_d|                 paper, Table 1
+  eps_ct: 3.0           # N m s/rad  bound on |c_t^ - c_t|                 paper, Table 1
+  eps_kd: 5.0           # N m/rad    bound on |k_d^ - k_d|                 paper, Table 1
+  eps_Jt: 2.0           # kg m^2     bound on |J_t^ - J_t|                 paper, Table 1
+  open_loop_torque_nm: 39.57  # N m  output while off                      paper, Fig. 3
+  on_intervals_s: [[30.0, .inf]]  # s  [on, off] pairs (or a flat list on1, off1, ...)
+
+run:
+  sample_period_s: 0.01  # s  controller / converter / sensor sample period h
+  duration_s: 60.0       # s  simulated time
+  max_step_s: 0.002      # s  longest RK4 sub-step inside a sample period

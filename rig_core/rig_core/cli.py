@@ -1,0 +1,161 @@
+"""rigctl: simulate the emulated rig offline, reproduce the paper, sweep parameters."""
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from . import params as rig_params
+from . import scenarios as rig_scenarios
+from .metrics import json_safe
+
+EXIT_USAGE = 2
+
+
+def _progress(**kwargs):
+    from tqdm import tqdm
+    tqdm.monitor_interval = 0  # no monitor thread: the sweep forks workers
+    return lambda iterable=None, **kw: tqdm(iterable, file=sys.stderr, **{**kwargs, **kw})
+
+
+def _add_parameter_options(parser):
+    parser.add_argument("--params", action="append", default=[], metavar="FILE.yaml",
+                        help="YAML parameter file (nested sections or a ROS 2 params file); "
+                             "may be repeated, later files win")
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        dest="sets", help="override one parameter, e.g. --set plant.J_b=1.1")
+    parser.add_argument("--duration", type=float, metavar="S", help="simulated time, s")
+
+
+def _print_summary(m):
+    rows = [("scenario", m["scenario"]), ("simulated", f"{m['duration_s']:g} s at h = "
+                                                       f"{m['sample_period_s']:g} s"),
+            ("window", f"[{m['window_s'][0]:g}, {m['window_s'][1]:g}] s"),
+            ("amplitude", f"{m['amplitude_rad_s']:.4f} rad/s"),
+            ("mean bit speed", f"{m['mean_bit_velocity_rad_s']:.4f} rad/s"),
+            ("stuck", f"{100 * m['stuck_fraction']:.1f} % of samples"),
+            ("stick-slip period", "-" if m["stick_slip_period_s"] is None
+             else f"{m['stick_slip_period_s']:.3f} s"),
+            ("VRF", "-" if m["vrf_percent"] is None else f"{m['vrf_percent']:.2f} %"),
+            ("final bit speed", f"{m['final_bit_velocity_rad_s']:.4f} rad/s"),
+            ("final motor torque", f"{m['final_motor_torque_nm']:.3f} N m"),
+            ("wall time", f"{m['wall_s'] * 1e3:.1f} ms (real-time factor "
+                          f"{m['real_time_factor']:.0f})")]
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"{key:<{width}}  {value}")
+
+
+def cmd_simulate(args):
+    from .simulate import COLUMNS, evaluate
+    scenario, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
+    run, m = evaluate(scenario, params)
+    if args.csv:
+        np.savetxt(args.csv, run.table(), delimiter=",", header=",".join(COLUMNS), comments="",
+                   fmt="%.17g")
+    if args.plot:
+        from .plots import paper_figure
+        paper_figure([(scenario.title, run)], args.plot, scenario.title, params)
+    if args.json:
+        print(json.dumps(json_safe(m)))
+    else:
+        _print_summary(m)
+    return 0
+
+
+def cmd_reproduce(args):
+    from .reproduce import reproduce
+    started = time.perf_counter()
+    summary = reproduce(args.out, args.params, args.sets,
+                        progress=None if args.quiet else _progress(desc="scenarios", unit="run"))
+    failed = [n for n, r in summary["scenarios"].items() if not r["assessment"]["passed"]]
+    print(f"wrote {args.out}/results.md, results.json and figures in "
+          f"{time.perf_counter() - started:.1f} s; claims failing: {', '.join(failed) or 'none'}")
+    return 0
+
+
+def cmd_sweep(args):
+    from .sweep import ROW_METRICS, parse_grid, sweep
+    scenario, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
+    grids = [parse_grid(g) for g in args.grid]
+    rows, wall_s = sweep(scenario, params, grids, jobs=args.jobs,
+                         progress=None if args.json else _progress(desc="runs", unit="run"))
+    if args.json:
+        print(json.dumps(json_safe({"scenario": scenario.name, "runs": len(rows),
+                                    "grid": {k: v for k, v in grids}, "wall_s": wall_s,
+                                    "rows": rows})))
+        return 0
+    keys = [k for k, _ in grids] + list(ROW_METRICS)
+    print("  ".join(f"{k:>14}" for k in keys))
+    for row in rows:
+        print("  ".join(f"{'-' if row[k] is None else format(row[k], '.6g'):>14}" for k in keys))
+    print(f"{len(rows)} runs in {wall_s:.2f} s", file=sys.stderr)
+    return 0
+
+
+def cmd_params(args):
+    _, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
+    flat = params.flat()
+    for key, unit, source, doc in rig_params.describe():
+        print(f"{key:<32} {json.dumps(json_safe(flat[key])):>14}  {unit:<12} {source:<11} {doc}")
+    return 0
+
+
+def cmd_scenarios(args):
+    for name, scenario in rig_scenarios.all_scenarios().items():
+        print(f"{name:<10} window [{scenario.window_s[0]:g}, {scenario.window_s[1]:g}] s  "
+              f"{scenario.title}")
+    return 0
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="rigctl", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("simulate", help="run one scenario offline and print its metrics")
+    p.add_argument("--scenario", default="fig3", help="fig3, fig4a, ..., table2-f (see scenarios)")
+    _add_parameter_options(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object of metrics")
+    p.add_argument("--csv", metavar="FILE", help="write every sample as CSV")
+    p.add_argument("--plot", metavar="FILE.png", help="write a paper-style figure")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("reproduce", help="every scenario: figures, results.md, results.json")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--params", action="append", default=[], metavar="FILE.yaml")
+    p.add_argument("--set", action="append", default=[], dest="sets", metavar="SECTION.KEY=VALUE")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("sweep", help="a scenario over a parameter grid, on all cores")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--grid", action="append", required=True, metavar="SECTION.KEY=V1,V2,...",
+                   help="values of one parameter (or start:stop:count); repeat for more")
+    _add_parameter_options(p)
+    p.add_argument("--jobs", type=int, help="worker processes (default: every core)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("params", help="every parameter with its value, unit and source")
+    p.add_argument("--scenario", default="fig3")
+    _add_parameter_options(p)
+    p.set_defaults(func=cmd_params)
+
+    p = sub.add_parser("scenarios", help="list the scenarios")
+    p.set_defaults(func=cmd_scenarios)
+    return parser
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (rig_params.ParameterError, ValueError) as exc:
+        print(f"rigctl: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,368 @@
+"""Typed, validated parameters of the emulated rig.
+
+Values live in YAML (``config/rig.yaml`` holds every default, scenarios and user
+files override them); this module only knows their names, units, meaning and the
+checks they must pass. Every error names the key, the value and the unit.
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from .actuator import converter_model
+from .controller import SmcGains
+from .plant import PlantModel, substeps_for
+from .tob import bit_model
+
+# Where a default comes from (shown by `rigctl params` and in figure captions).
+PAPER = "paper"
+CALIBRATED = "calibrated"  # not in the paper: chosen here, see config/rig.yaml
+SPEC = "model spec"        # a choice of the model spec, not a rig property
+NUMERICS = "numerics"      # accuracy setting of the integrator
+
+# A delay must be this close (in samples) to a whole number of samples.
+DELAY_SAMPLE_TOLERANCE = 1e-6
+
+
+class ParameterError(ValueError):
+    """A parameter is unknown, missing, not a number or impossible."""
+
+
+def _param(unit, check, doc, source=PAPER, key=None):
+    return field(metadata=dict(unit=unit, check=check, doc=doc, source=source, key=key))
+
+
+# Checks: each takes the converted value and returns what is wrong, or None.
+def _positive(value):
+    return None if value > 0 else "must be > 0"
+
+
+def _non_negative(value):
+    return None if value >= 0 else "must be >= 0"
+
+
+def _finite(value):
+    return None
+
+
+def _optional_non_negative(value):
+    return None if value is None or value >= 0 else "must be >= 0 or null (none)"
+
+
+def _intervals(value):
+    for on, off in value:
+        if not (0.0 <= on < off):
+            return "each interval must be [on, off] with 0 <= on < off"
+    for (_, off), (on, _) in zip(value, value[1:]):
+        if on < off:
+            return "intervals must be in time order and not overlap"
+    return None
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    J_t: float = _param("kg m^2", _positive, "top-drive (motor + gearbox) inertia")
+    J_b: float = _param("kg m^2", _positive, "BHA + bit inertia", CALIBRATED)
+    c_t: float = _param("N m s/rad", _non_negative, "motor/gearbox viscous damping")
+    c_d: float = _param("N m s/rad", _non_negative, "flexible-shaft damping")
+    k_d: float = _param("N m/rad", _positive, "flexible-shaft stiffness")
+
+
+@dataclass(frozen=True)
+class BitParams:
+    W_b: float = _param("N", _non_negative, "weight on bit")
+    R: float = _param("m", _positive, "bit radius", CALIBRATED)
+    mu_s: float = _param("-", _non_negative, "static friction coefficient", CALIBRATED)
+    mu_k: float = _param("-", _non_negative, "kinetic friction coefficient", CALIBRATED)
+    d_c: float = _param("s/(rad m)", _non_negative, "Stribeck decay rate", CALIBRATED)
+    mu_str: float = _param("s/(rad m^2)", _non_negative, "viscous (Stribeck-effect) coefficient",
+                           CALIBRATED)
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    delay_s: float = _param("s", _non_negative, "converter transport delay tau")
+    min_torque_nm: float = _param("N m", _optional_non_negative, "torque floor T_min (null: none)")
+    max_torque_nm: float = _param("N m", _optional_non_negative,
+                                  "torque ceiling T_max, the motor capacity (null: none)",
+                                  SPEC)
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    omega_d: float = _param("rad/s", _finite, "desired bit speed")
+    lam: float = _param("1/s", _positive, "sliding-surface parameter lambda", key="lambda")
+    delta1: float = _param("rad/s", _positive, "switching boundary layer")
+    delta2: float = _param("1/rad", _non_negative, "boundary-layer decay")
+    kappa: float = _param("N m s/rad", _non_negative, "proportional reaching gain")
+    c_d_hat: float = _param("N m s/rad", _non_negative, "estimate of c_d")
+    c_t_hat: float = _param("N m s/rad", _non_negative, "estimate of c_t")
+    k_d_hat: float = _param("N m/rad", _non_negative, "estimate of k_d")
+    J_t_hat: float = _param("kg m^2", _positive, "estimate of J_t")
+    eps_cd: float = _param("N m s/rad", _non_negative, "bound on |c_d^ - c_d|")
+    eps_ct: float = _param("N m s/rad", _non_negative, "bound on |c_t^ - c_t|")
+    eps_kd: float = _param("N m/rad", _non_negative, "bound on |k_d^ - k_d|")
+    eps_Jt: float = _param("kg m^2", _non_negative, "bound on |J_t^ - J_t|")
+    open_loop_torque_nm: float = _param("N m", _finite, "torque commanded while the SMC is off")
+    on_intervals_s: tuple = _param("s", _intervals, "[on, off] pairs when the SMC is on")
+
+
+@dataclass(frozen=True)
+class RunParams:
+    sample_period_s: float = _param("s", _positive, "sample period h", SPEC)
+    duration_s: float = _param("s", _positive, "simulated time", SPEC)
+    max_step_s: float = _param("s", _positive, "longest RK4 sub-step inside a sample period",
+                               NUMERICS)
+
+
+SECTIONS = {"plant": PlantParams, "bit": BitParams, "actuator": ActuatorParams,
+            "controller": ControllerParams, "run": RunParams}
+
+
+@dataclass(frozen=True)
+class RigParams:
+    plant: PlantParams
+    bit: BitParams
+    actuator: ActuatorParams
+    controller: ControllerParams
+    run: RunParams
+
+    # Kernel views: the tuples the numerical code takes.
+    def plant_model(self):
+        return PlantModel(**dataclasses.asdict(self.plant))
+
+    def bit_model(self):
+        return bit_model(**dataclasses.asdict(self.bit))
+
+    def smc_gains(self):
+        c = dataclasses.asdict(self.controller)
+        c.pop("on_intervals_s")
+        return SmcGains(**c)
+
+    def converter_model(self):
+        a = self.actuator
+        return converter_model(a.delay_s, a.min_torque_nm, a.max_torque_nm, self.run.sample_period_s)
+
+    @property
+    def substeps(self):
+        return substeps_for(self.run.sample_period_s, self.run.max_step_s)
+
+    @property
+    def n_samples(self):
+        """Samples at t_k = k h for k = 0 .. duration / h, both ends included."""
+        return int(round(self.run.duration_s / self.run.sample_period_s)) + 1
+
+    def flat(self):
+        """{"section.key": value} with the YAML names, intervals as [on, off] lists."""
+        out = {}
+        for section in SECTIONS:
+            group = getattr(self, section)
+            for f in dataclasses.fields(group):
+                value = getattr(group, f.name)
+                if f.name == "on_intervals_s":
+                    value = [list(pair) for pair in value]
+                out[f"{section}.{f.metadata['key'] or f.name}"] = value
+        return out
+
+    def replace(self, overrides):
+        """A copy with {"section.key": value} applied and validated."""
+        flat = self.flat()
+        _apply(flat, overrides, "override")
+        return from_flat(flat)
+
+
+def describe():
+    """[(dotted key, unit, source, meaning)] for every parameter."""
+    rows = []
+    for section, cls in SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            m = f.metadata
+            rows.append((f"{section}.{m['key'] or f.name}", m["unit"], m["source"], m["doc"]))
+    return rows
+
+
+def calibrated_keys():
+    """Dotted keys whose defaults are calibrated here, not taken from the paper."""
+    return [key for key, _, source, _ in describe() if source == CALIBRATED]
+
+
+def _unit(key):
+    return {k: unit for k, unit, _, _ in describe()}.get(key, "?")
+
+
+def _error(key, value, reason):
+    unit = _unit(key)
+    unit_text = "" if unit == "-" else f" {unit}"
+    return ParameterError(f"{key} = {value!r}{unit_text}: {reason}")
+
+
+def _to_number(key, value, optional=False):
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or value is None:
+        raise _error(key, value, "not a number")
+    if isinstance(value, str):
+        try:
+            value = float(value)  # YAML 1.1 reads 1e-5 (no dot) as a string
+        except ValueError:
+            raise _error(key, value, "not a number") from None
+    if not isinstance(value, (int, float)):
+        raise _error(key, value, "not a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise _error(key, value, "must be finite")
+    return value
+
+
+def _to_intervals(key, value):
+    """[[on, off], ...] or a flat [on1, off1, on2, off2, ...] (ROS parameters are flat)."""
+    if value is None:
+        return ()
+    if not isinstance(value, (list, tuple)):
+        raise _error(key, value, "must be a list of [on, off] pairs")
+    if all(isinstance(v, (list, tuple)) for v in value):
+        pairs = value
+    elif len(value) % 2 == 0 and not any(isinstance(v, (list, tuple)) for v in value):
+        pairs = [value[i:i + 2] for i in range(0, len(value), 2)]
+    else:
+        raise _error(key, value, "must be a list of [on, off] pairs")
+    out = []
+    for pair in pairs:
+        if len(pair) != 2:
+            raise _error(key, value, "must be a list of [on, off] pairs")
+        on = _to_number(key, pair[0])
+        # off may be .inf or null: on until the end of the run
+        off = math.inf if pair[1] is None or pair[1] == math.inf else _to_number(key, pair[1])
+        out.append((on, off))
+    return tuple(out)
+
+
+def from_flat(flat):
+    """Build and validate RigParams from {"section.key": value}; every key required."""
+    sections = {}
+    for section, cls in SECTIONS.items():
+        values = {}
+        for f in dataclasses.fields(cls):
+            key = f"{section}.{f.metadata['key'] or f.name}"
+            if key not in flat:
+                raise ParameterError(f"{key}: missing ({f.metadata['unit']}, {f.metadata['doc']})")
+            raw = flat[key]
+            check = f.metadata["check"]
+            if check is _intervals:
+                value = _to_intervals(key, raw)
+            else:
+                value = _to_number(key, raw, optional=check is _optional_non_negative)
+            problem = check(value)
+            if problem:
+                raise _error(key, raw, problem)
+            values[f.name] = value
+        sections[section] = cls(**values)
+    params = RigParams(**sections)
+    _check_consistency(params)
+    return params
+
+
+def _check_consistency(p):
+    a, h = p.actuator, p.run.sample_period_s
+    if a.min_torque_nm is not None and a.max_torque_nm is not None and a.min_torque_nm > a.max_torque_nm:
+        raise _error("actuator.min_torque_nm", a.min_torque_nm,
+                     f"floor above the ceiling actuator.max_torque_nm = {a.max_torque_nm} N m")
+    samples = a.delay_s / h
+    if abs(samples - round(samples)) > DELAY_SAMPLE_TOLERANCE:
+        raise _error("actuator.delay_s", a.delay_s,
+                     f"must be a whole number of sample periods (run.sample_period_s = {h} s)")
+    if p.run.max_step_s > h:
+        raise _error("run.max_step_s", p.run.max_step_s,
+                     f"must not exceed run.sample_period_s = {h} s")
+    if p.run.duration_s < h:
+        raise _error("run.duration_s", p.run.duration_s,
+                     f"must be at least one sample period ({h} s)")
+
+
+def _apply(flat, overrides, origin):
+    for key, value in overrides.items():
+        if key not in flat:
+            raise ParameterError(f"{key}: unknown parameter (from {origin}); known: "
+                                 + ", ".join(sorted(flat)))
+        flat[key] = value
+
+
+def flatten(tree, prefix=""):
+    """Nested {"plant": {"J_t": 1}} -> {"plant.J_t": 1}; dotted keys pass through."""
+    out = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def read_yaml_overrides(path):
+    """Overrides from a YAML file: nested sections, or a ROS 2 parameter file
+    (``node_or_/**: {ros__parameters: {...}}``), whose groups are merged in order."""
+    path = Path(path)
+    try:
+        tree = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read parameter file ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML ({exc})") from None
+    if tree is None:
+        return {}
+    if not isinstance(tree, dict):
+        raise ParameterError(f"{path}: expected a mapping of parameter sections")
+    ros_groups = [v["ros__parameters"] for v in tree.values()
+                  if isinstance(v, dict) and "ros__parameters" in v]
+    if ros_groups:
+        merged = {}
+        for group in ros_groups:
+            merged.update(flatten(group or {}))
+        return {k: v for k, v in merged.items() if k.split(".")[0] in SECTIONS}
+    return flatten(tree)
+
+
+def parse_set(assignment):
+    """"section.key=value" -> (key, value), the value read as YAML (lists allowed)."""
+    key, sep, text = assignment.partition("=")
+    if not sep or not key.strip():
+        raise ParameterError(f"--set {assignment!r}: expected section.key=value")
+    try:
+        value = yaml.safe_load(text) if text.strip() else None
+    except yaml.YAMLError:
+        value = text
+    return key.strip(), value
+
+
+def config_dir():
+    """config/ of this copy of rig_core: beside the sources, or share/rig_core/config
+    when installed by colcon."""
+    source_tree = Path(__file__).resolve().parents[1] / "config"
+    if (source_tree / "rig.yaml").is_file():
+        return source_tree
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory("rig_core")) / "config"
+    except (ImportError, LookupError, OSError) as exc:
+        raise ParameterError(f"cannot find rig_core's config/ (rig.yaml): {exc}") from None
+
+
+def default_flat():
+    """Every parameter's default, from config/rig.yaml."""
+    return read_yaml_overrides(config_dir() / "rig.yaml")
+
+
+def load(overrides=(), files=(), sets=()):
+    """Defaults <- overrides (dict, e.g. a scenario's) <- files <- --set strings."""
+    flat = default_flat()
+    _apply(flat, dict(overrides), "scenario")
+    for path in files:
+        _apply(flat, read_yaml_overrides(path), str(path))
+    for assignment in sets:
+        key, value = parse_set(assignment)
+        _apply(flat, {key: value}, "--set")
+    return from_flat(flat)

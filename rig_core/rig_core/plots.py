@@ -1,0 +1,121 @@
+"""Figures in the paper's style: time histories of w_t, w_b and T_t, and the phase
+portrait w_b against th_t - th_b, stick-slip (controller off) in green and the
+controlled part in blue, switch instants marked."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from . import params as rig_params  # noqa: E402
+
+TOP_COLOUR = "black"
+BIT_COLOUR = "tab:green"
+CONTROLLED_COLOUR = "tab:blue"
+TORQUE_COLOUR = "tab:blue"
+COMMAND_COLOUR = "tab:orange"
+SWITCH_COLOUR = "tab:red"
+
+
+def calibrated_caption(params):
+    """The calibrated-parameter caveat, with the values in use."""
+    flat = params.flat()
+    units = {key: unit for key, unit, _, _ in rig_params.describe()}
+    values = ", ".join(f"{key.split('.')[1]} = {flat[key]:g}"
+                       + ("" if units[key] == "-" else f" {units[key]}")
+                       for key in rig_params.calibrated_keys())
+    return ("Calibrated parameters (not given in the paper, chosen here to reproduce its "
+            f"qualitative results): {values}.")
+
+
+def _segments(on):
+    """[(start, stop, is_on)] runs of equal controller state."""
+    edges = np.flatnonzero(np.diff(on.astype(np.int8))) + 1
+    bounds = np.concatenate(([0], edges, [len(on)]))
+    return [(a, b, bool(on[a])) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def _switch_times(run):
+    on = run.controller_on > 0.5
+    change = np.flatnonzero(np.diff(on.astype(np.int8))) + 1
+    return [(run.time_s[k], bool(on[k])) for k in change]
+
+
+def _mark_switches(ax, run):
+    """Switch-on (dashed) and switch-off (dotted) instants; controlled spans shaded."""
+    on = run.controller_on > 0.5
+    for a, b, is_on in _segments(on):
+        if is_on:
+            ax.axvspan(run.time_s[a], run.time_s[b - 1], color=CONTROLLED_COLOUR, alpha=0.06, lw=0)
+    for t, switched_on in _switch_times(run):
+        ax.axvline(t, color=SWITCH_COLOUR, lw=0.8, ls="--" if switched_on else ":")
+
+
+def _time_histories(ax_speed, ax_torque, run, label):
+    t = run.time_s
+    ax_speed.plot(t, run.omega_t_rad_s, color=TOP_COLOUR, lw=0.8, label=r"$\omega_t$ (top)")
+    ax_speed.plot(t, run.omega_b_rad_s, color=BIT_COLOUR, lw=0.8, label=r"$\omega_b$ (bit)")
+    ax_speed.set_ylabel("speed [rad/s]")
+    ax_speed.set_title(label, fontsize=9)
+    ax_torque.plot(t, run.motor_torque_nm, color=TORQUE_COLOUR, lw=0.8, label=r"$T_t$ applied")
+    if np.any(run.command_torque_nm != run.motor_torque_nm):
+        ax_torque.plot(t, run.command_torque_nm, color=COMMAND_COLOUR, lw=0.5, alpha=0.7,
+                       label=r"$T_c$ command")
+    ax_torque.set_ylabel("torque [N m]")
+    ax_torque.set_xlabel("t [s]")
+    for ax in (ax_speed, ax_torque):
+        _mark_switches(ax, run)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+
+
+def _phase_portrait(ax, run, label):
+    on = run.controller_on > 0.5
+    twist = run.twist_rad
+    drawn = set()
+    for a, b, is_on in _segments(on):
+        b = min(b + 1, len(on))  # join the segments
+        name = "controlled" if is_on else "stick-slip (off)"
+        ax.plot(twist[a:b], run.omega_b_rad_s[a:b], lw=0.6,
+                color=CONTROLLED_COLOUR if is_on else BIT_COLOUR,
+                label=None if name in drawn else name)
+        drawn.add(name)
+    ax.set_xlabel(r"$\theta_t - \theta_b$ [rad]")
+    ax.set_ylabel(r"$\omega_b$ [rad/s]")
+    ax.set_title(label, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+
+
+def paper_figure(panels, path, title, params, phase_only=False, notes=()):
+    """One column per (label, Trajectory): speeds, torque, phase portrait.
+
+    With phase_only (Fig. 10 style) only the phase portraits, in a grid.
+    """
+    if phase_only:
+        cols = min(3, len(panels))
+        rows = int(np.ceil(len(panels) / cols))
+        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows + 1.0), squeeze=False)
+        for ax, (label, run) in zip(axes.flat, panels):
+            _phase_portrait(ax, run, label)
+        for ax in list(axes.flat)[len(panels):]:
+            ax.set_visible(False)
+    else:
+        cols = len(panels)
+        fig = plt.figure(figsize=(6.0 * cols, 9.0))
+        grid = fig.add_gridspec(3, cols, height_ratios=[1.0, 0.8, 1.2])
+        for c, (label, run) in enumerate(panels):
+            ax_speed = fig.add_subplot(grid[0, c])
+            ax_torque = fig.add_subplot(grid[1, c], sharex=ax_speed)
+            _time_histories(ax_speed, ax_torque, run, label)
+            _phase_portrait(fig.add_subplot(grid[2, c]), run, "phase portrait")
+    fig.suptitle(title, fontsize=11)
+    caption = "\n".join(list(notes) + [calibrated_caption(params)])
+    fig.text(0.01, 0.005, caption, fontsize=7, wrap=True, va="bottom")
+    # room for the caption: about 0.13 in a line (two for the wrapped caveat)
+    caption_in = 0.13 * (len(notes) + 2) + 0.25
+    fig.tight_layout(rect=(0, caption_in / fig.get_figheight(), 1, 0.96))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,170 @@
+"""Offline sampled-data loop: sensor sample -> controller -> converter -> plant.
+
+Each sample k at t_k = k h: the controller computes T_c from the sample, the
+converter turns it into the applied torque T_t, and the plant integrates over
+[t_k, t_k + h] with T_t held. The node graph runs exactly these steps, one node
+each, so both give the same samples.
+"""
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._jit import njit
+from .actuator import converter_step, new_delay_line
+from .controller import initial_state as controller_initial_state
+from .controller import smc_step
+from .metrics import run_metrics
+from .plant import plant_step, rest_state, torque_on_bit
+from . import scenarios as rig_scenarios
+
+# Columns of the kernel's output, in order.
+COLUMNS = ("time_s", "theta_t_rad", "theta_b_rad", "omega_t_rad_s", "omega_b_rad_s",
+           "bit_torque_nm", "command_torque_nm", "motor_torque_nm", "controller_on",
+           "surface_rad_s", "equivalent_torque_nm", "switching_torque_nm", "mode")
+
+
+@dataclass
+class Trajectory:
+    """A run's samples, one array per column of COLUMNS."""
+
+    time_s: np.ndarray
+    theta_t_rad: np.ndarray
+    theta_b_rad: np.ndarray
+    omega_t_rad_s: np.ndarray
+    omega_b_rad_s: np.ndarray
+    bit_torque_nm: np.ndarray
+    command_torque_nm: np.ndarray
+    motor_torque_nm: np.ndarray
+    controller_on: np.ndarray
+    surface_rad_s: np.ndarray
+    equivalent_torque_nm: np.ndarray
+    switching_torque_nm: np.ndarray
+    mode: np.ndarray
+
+    @property
+    def twist_rad(self):
+        return self.theta_t_rad - self.theta_b_rad
+
+    def table(self):
+        return np.column_stack([getattr(self, c) for c in COLUMNS])
+
+
+def switch_samples(on_intervals_s, sample_period_s):
+    """[(k_on, k_off)]: the controller is on for samples k_on <= k < k_off.
+
+    A switch takes effect at the first sample at or after its instant.
+    """
+    def first_sample_at_or_after(t):
+        return math.inf if t == math.inf else int(math.ceil(t / sample_period_s - 1e-9))
+    return [(first_sample_at_or_after(on), first_sample_at_or_after(off))
+            for on, off in on_intervals_s]
+
+
+def controller_on_at(sample, switches):
+    """Is the controller on at sample index ``sample``?"""
+    return any(k_on <= sample < k_off for k_on, k_off in switches)
+
+
+def schedule_mask(on_intervals_s, sample_period_s, n_samples):
+    switches = switch_samples(on_intervals_s, sample_period_s)
+    return np.array([controller_on_at(k, switches) for k in range(n_samples)], dtype=np.bool_)
+
+
+@njit
+def _loop(state, ctrl, on_mask, delay_line, sample_period_s, substeps, plant, bit, gains,
+          converter, out):
+    head = 0
+    n = on_mask.shape[0]
+    for k in range(n):
+        ctrl, command = smc_step(ctrl, on_mask[k], state.omega_t, state.theta_t - state.theta_b,
+                                 state.omega_b, sample_period_s, gains)
+        applied, head = converter_step(delay_line, head, command.torque_nm, converter)
+        out[k, 0] = k * sample_period_s
+        out[k, 1] = state.theta_t
+        out[k, 2] = state.theta_b
+        out[k, 3] = state.omega_t
+        out[k, 4] = state.omega_b
+        out[k, 5] = torque_on_bit(state, plant, bit)
+        out[k, 6] = command.torque_nm
+        out[k, 7] = applied
+        out[k, 8] = 1.0 if command.on else 0.0
+        out[k, 9] = command.surface
+        out[k, 10] = command.equivalent_nm
+        out[k, 11] = command.switching_nm
+        out[k, 12] = state.mode
+        if k + 1 < n:
+            state = plant_step(state, applied, sample_period_s, substeps, plant, bit)
+    return state
+
+
+def simulate(params):
+    """Run the sampled-data loop for params.run.duration_s; returns a Trajectory."""
+    h = params.run.sample_period_s
+    n = params.n_samples
+    converter = params.converter_model()
+    out = np.empty((n, len(COLUMNS)))
+    _loop(rest_state(), controller_initial_state(),
+          schedule_mask(params.controller.on_intervals_s, h, n),
+          new_delay_line(converter, params.controller.open_loop_torque_nm),
+          h, params.substeps, params.plant_model(), params.bit_model(), params.smc_gains(),
+          converter, out)
+    return Trajectory(*(out[:, i].copy() for i in range(len(COLUMNS))))
+
+
+_UNCONTROLLED_AMPLITUDES = {}
+
+
+def uncontrolled_amplitude(params):
+    """A_un: the fig3 amplitude of the same rig.
+
+    Cached on what that run depends on (the controller is off, so of its settings
+    only the open-loop torque matters): a sweep over controller gains runs it once.
+    """
+    reference_params = rig_scenarios.uncontrolled_params(params)
+    key = (reference_params.plant, reference_params.bit, reference_params.actuator,
+           reference_params.run, reference_params.controller.open_loop_torque_nm)
+    if key not in _UNCONTROLLED_AMPLITUDES:
+        reference = rig_scenarios.get(rig_scenarios.UNCONTROLLED_SCENARIO)
+        run = simulate(reference_params)
+        _UNCONTROLLED_AMPLITUDES[key] = run_metrics(
+            run.time_s, run.omega_b_rad_s, run.motor_torque_nm, reference.window_s)["amplitude_rad_s"]
+    return _UNCONTROLLED_AMPLITUDES[key]
+
+
+def is_controlled(params):
+    return len(params.controller.on_intervals_s) > 0
+
+
+_warmed_up = False
+
+
+def warm_up(params):
+    """Load (or compile) the kernels once, so that timings measure simulation only."""
+    global _warmed_up
+    if not _warmed_up:
+        simulate(params.replace({"run.duration_s": params.run.sample_period_s}))
+        _warmed_up = True
+
+
+def evaluate(scenario, params):
+    """(Trajectory, metrics) of a scenario: the ``rigctl simulate --json`` object.
+
+    wall_s is the simulation's own time, after the kernels are loaded.
+    """
+    warm_up(params)
+    started = time.perf_counter()
+    run = simulate(params)
+    wall_s = time.perf_counter() - started
+    reference = uncontrolled_amplitude(params) if is_controlled(params) else None
+    metrics = run_metrics(run.time_s, run.omega_b_rad_s, run.motor_torque_nm,
+                          scenario.window_s, reference)
+    result = {"scenario": scenario.name,
+              "duration_s": params.run.duration_s,
+              "sample_period_s": params.run.sample_period_s,
+              **metrics,
+              "wall_s": wall_s,
+              "real_time_factor": params.run.duration_s / wall_s if wall_s > 0 else None}
+    return run, result

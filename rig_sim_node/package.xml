@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>rig_sim_node</name>
+  <version>0.1.0</version>
+  <description>Plant simulator node of the drill-string rig emulator: publishes encoders and bit load, applies the motor torque.</description>
+  <maintainer email="rig-emulator@example.com">Rig emulator maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rig_core</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

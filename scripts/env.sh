@@ -1,0 +1,26 @@
+# Source me (bash): the project's venv, the built workspace, and rigctl on PATH.
+#   source scripts/env.sh
+# `make setup` must have run first.
+_rig_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if [ ! -f "$_rig_root/ros2_ws/install/setup.bash" ]; then
+  echo "scripts/env.sh: $_rig_root/ros2_ws is not built; run 'make setup' first" >&2
+  return 1 2>/dev/null || exit 1
+fi
+# shellcheck disable=SC1091
+source "$_rig_root/.venv/bin/activate"
+# colcon's scripts read unset variables: relax nounset while sourcing them
+_rig_nounset=$(set -o | awk '$1 == "nounset" {print $2}')
+set +u
+# shellcheck disable=SC1091
+source "$_rig_root/ros2_ws/install/setup.bash"
+[ "$_rig_nounset" = on ] && set -u
+# The ROS wheels re-execute every Python once to set LD_LIBRARY_PATH; export the
+# final value once so that each node and tool starts only once.
+if [ -z "${_ROS_WHEELS_BOOTSTRAP_COMPLETE:-}" ]; then
+  LD_LIBRARY_PATH="$(python -c 'import os; print(os.environ.get("LD_LIBRARY_PATH", ""))')"
+  export LD_LIBRARY_PATH
+  export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
+fi
+export PATH="$_rig_root/ros2_ws/install/rig_core/lib/rig_core:$PATH"
+export RIG_ROOT="$_rig_root"
+unset _rig_root _rig_nounset

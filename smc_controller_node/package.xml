@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>smc_controller_node</name>
+  <version>0.1.0</version>
+  <description>Sliding-mode controller node: computes the torque command from each encoder sample.</description>
+  <maintainer email="rig-emulator@example.com">Rig emulator maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rig_core</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

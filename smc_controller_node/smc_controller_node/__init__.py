@@ -1,0 +1,1 @@
+"""Sliding-mode controller node: computes the torque command from each encoder sample."""
