@@ -3,7 +3,7 @@ SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 WS := ros2_ws
-PACKAGES := rig_core rig_sim_node smc_controller_node actuator_node
+PACKAGES := rig_core rig_ros rig_sim_node smc_controller_node actuator_node
 PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' \
                    \( -name '*.py' -o -name '*.yaml' -o -name '*.xml' -o -name '*.cfg' \
                       -o -path '*/resource/*' \))
@@ -22,7 +22,18 @@ $(VENV)/.installed: requirements.txt
 	  -r requirements.txt 2>&1 | { grep -v "^WARNING: Location 'file:" || true; }
 	touch $@
 
-$(WS)/install/.built: $(VENV)/.installed $(PACKAGE_FILES)
+# ros2cli is not on PyPI: where neither it nor a `ros2` command exists, install the
+# project's fallback (the `run` verb only) into the venv.
+$(VENV)/bin/ros2: scripts/ros2_fallback.py $(VENV)/.installed
+	@if $(VENV)/bin/python -c 'import ros2cli' 2>/dev/null || \
+	    { command -v ros2 >/dev/null && [ "$$(command -v ros2)" != "$(CURDIR)/$(VENV)/bin/ros2" ]; }; then \
+	  echo "make setup: ros2cli found, not installing the ros2 fallback"; \
+	else \
+	  printf '#!/bin/sh\n# the project'"'"'s ros2 fallback (make setup): ros2 run only\nexec "%s" "%s" "$$@"\n' \
+	    "$(CURDIR)/$(VENV)/bin/python" "$(CURDIR)/scripts/ros2_fallback.py" > $@ && chmod +x $@; \
+	fi
+
+$(WS)/install/.built: $(VENV)/.installed $(VENV)/bin/ros2 $(PACKAGE_FILES)
 	source $(VENV)/bin/activate && cd $(WS) && \
 	  colcon build --event-handlers console_cohesion- summary+ 2>&1 | tail -n 5
 	@# A package.xml that fails to parse makes colcon build a plain Python package

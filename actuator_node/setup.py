@@ -19,5 +19,9 @@ setup(
     maintainer_email="rig-emulator@example.com",
     description="Frequency-converter emulator node: delays and limits the torque command into the applied motor torque.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "actuator_node = actuator_node.node:main",
+        ],
+    },
 )

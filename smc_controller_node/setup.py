@@ -19,5 +19,9 @@ setup(
     maintainer_email="rig-emulator@example.com",
     description="Sliding-mode controller node: computes the torque command from each encoder sample.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "smc_controller_node = smc_controller_node.node:main",
+        ],
+    },
 )

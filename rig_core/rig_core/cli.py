@@ -42,7 +42,7 @@ def _print_summary(m):
             ("final bit speed", f"{m['final_bit_velocity_rad_s']:.4f} rad/s"),
             ("final motor torque", f"{m['final_motor_torque_nm']:.3f} N m"),
             ("wall time", f"{m['wall_s'] * 1e3:.1f} ms (real-time factor "
-                          f"{m['real_time_factor']:.0f})")]
+                          f"{m['real_time_factor']:.1f})")]
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"{key:<{width}}  {value}")
@@ -97,9 +97,30 @@ def cmd_sweep(args):
 
 def cmd_params(args):
     _, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
+    if args.ros_file:
+        with open(args.ros_file, "w") as f:
+            f.write(f"# {args.scenario} with every override applied (rigctl params)\n")
+            f.write(rig_params.ros_parameter_file(params))
+        return 0
     flat = params.flat()
     for key, unit, source, doc in rig_params.describe():
         print(f"{key:<32} {json.dumps(json_safe(flat[key])):>14}  {unit:<12} {source:<11} {doc}")
+    return 0
+
+
+def cmd_summary(args):
+    merged = {}
+    for path in args.files:
+        with open(path) as f:
+            merged.update(json.load(f))
+    if args.json:
+        print(json.dumps(merged))
+        return 0
+    _print_summary(merged)
+    extra = [k for k in ("samples_received", "samples_expected", "late_ticks", "late_torques",
+                         "latency_p50_ms", "latency_p99_ms") if k in merged]
+    for key in extra:
+        print(f"{key.replace('_', ' '):<18}  {merged[key]}")
     return 0
 
 
@@ -141,7 +162,14 @@ def build_parser():
     p = sub.add_parser("params", help="every parameter with its value, unit and source")
     p.add_argument("--scenario", default="fig3")
     _add_parameter_options(p)
+    p.add_argument("--ros-file", metavar="FILE.yaml",
+                   help="write them as a ROS 2 params file (for the nodes) instead")
     p.set_defaults(func=cmd_params)
+
+    p = sub.add_parser("summary", help="print metrics JSON files (merged) as a table")
+    p.add_argument("files", nargs="+", metavar="FILE.json")
+    p.add_argument("--json", action="store_true", help="print the merged JSON instead")
+    p.set_defaults(func=cmd_summary)
 
     p = sub.add_parser("scenarios", help="list the scenarios")
     p.set_defaults(func=cmd_scenarios)

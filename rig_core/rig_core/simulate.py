@@ -158,13 +158,18 @@ def evaluate(scenario, params):
     started = time.perf_counter()
     run = simulate(params)
     wall_s = time.perf_counter() - started
+    return run, scenario_metrics(scenario, params, run.time_s, run.omega_b_rad_s,
+                                 run.motor_torque_nm, wall_s)
+
+
+def scenario_metrics(scenario, params, time_s, omega_b, motor_torque_nm, wall_s):
+    """The ``rigctl simulate --json`` object for samples of a scenario, wherever they
+    come from (this loop, the node graph's topics, a bag)."""
     reference = uncontrolled_amplitude(params) if is_controlled(params) else None
-    metrics = run_metrics(run.time_s, run.omega_b_rad_s, run.motor_torque_nm,
-                          scenario.window_s, reference)
-    result = {"scenario": scenario.name,
-              "duration_s": params.run.duration_s,
-              "sample_period_s": params.run.sample_period_s,
-              **metrics,
-              "wall_s": wall_s,
-              "real_time_factor": params.run.duration_s / wall_s if wall_s > 0 else None}
-    return run, result
+    metrics = run_metrics(time_s, omega_b, motor_torque_nm, scenario.window_s, reference)
+    return {"scenario": scenario.name,
+            "duration_s": params.run.duration_s,
+            "sample_period_s": params.run.sample_period_s,
+            **metrics,
+            "wall_s": wall_s,
+            "real_time_factor": params.run.duration_s / wall_s if wall_s > 0 else None}

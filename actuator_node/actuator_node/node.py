@@ -1,0 +1,89 @@
+"""actuator_node: the frequency-converter emulator. Turns /rig/torque_command into
+/rig/motor_torque: T_t(t) = min(T_max, max(T_min, T_c(t - tau))).
+
+The delay is carried by the stamps: the command stamped s becomes the applied
+torque stamped s + tau. In lockstep that torque is published as soon as the
+command arrives, which lets the simulator run up to tau ahead of the controller;
+in realtime it is published when the ROS clock reaches s + tau. Before the first
+command is older than tau the converter holds the open-loop torque.
+"""
+
+import collections
+import math
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+
+from rig_core.actuator import saturate
+from rig_ros import contract, parameters
+from rig_ros.inbox import WAIT_SLICE_S, Inbox
+from rig_ros.node_main import main as node_main
+from rig_ros.node_main import wait_for_readers
+
+PACKAGE = "actuator_node"
+
+
+class ActuatorNode(Node):
+    def __init__(self):
+        super().__init__(PACKAGE)
+        self.params, self.settings = parameters.declare(self, PACKAGE)
+        self.qos = qos = contract.rig_qos(self.settings["qos_depth"])
+        self.inbox = Inbox(self)
+        self.model = self.params.converter_model()
+        saturate(0.0, self.model)  # load the compiled kernel now
+        self.h_ns = contract.sample_period_ns(self.params.run.sample_period_s)
+        self.lockstep = self.settings["time_mode"] == "lockstep"
+        # lockstep counts whole samples; realtime delays by the ROS clock
+        self.delay_ns = (self.model.delay_samples * self.h_ns if self.lockstep
+                         else round(self.params.actuator.delay_s * 1e9))
+        self.motor_pub = self.inbox.publisher(WrenchStamped, contract.MOTOR_TORQUE, qos)
+        self.pending = collections.deque()  # realtime: (due stamp ns, command N m)
+        self.started = False
+        self.last_command = self.params.controller.open_loop_torque_nm
+
+    def apply(self, stamp_ns, command_nm):
+        self.motor_pub.publish(contract.wrench_msg(stamp_ns, saturate(command_nm, self.model)))
+
+    def on_command(self, msg):
+        command, stamp = msg.wrench.torque.z, contract.from_stamp(msg.header.stamp)
+        if not math.isfinite(command):
+            self.get_logger().error(f"refused a non-finite torque command ({command}); holding "
+                                    f"{self.last_command} N m", throttle_duration_sec=1.0)
+            command = self.last_command
+        self.last_command = command
+        if not self.started and self.lockstep:
+            # the hold, until the first command has passed the delay
+            for j in range(self.model.delay_samples):
+                self.apply(stamp + j * self.h_ns, self.params.controller.open_loop_torque_nm)
+        self.started = True
+        if self.lockstep:
+            self.apply(stamp + self.delay_ns, command)
+        else:
+            self.pending.append((stamp + self.delay_ns, command))
+
+    def run(self):
+        # Take commands only once our torque has its readers: the chain is then ready
+        # downstream when the controller sees us (and the simulator the controller).
+        if not wait_for_readers(self, self.motor_pub, self.settings["expected_subscribers"]):
+            return 0
+        self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, self.qos)
+        while self.inbox.ok():
+            if self.lockstep or not self.pending:
+                self.inbox.spin_once()
+                continue
+            due, command = self.pending[0]
+            wait_s = (due - self.get_clock().now().nanoseconds) / 1e9
+            if wait_s <= 0:
+                self.pending.popleft()
+                self.apply(due, command)
+            else:
+                self.inbox.spin_once(min(wait_s, WAIT_SLICE_S))
+        return 0
+
+
+def main(args=None):
+    return node_main(ActuatorNode, PACKAGE)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,8 @@
+# Settings of actuator_node. The converter itself (actuator.delay_s, min_torque_nm,
+# max_torque_nm) and the open-loop torque it holds at start are the rig's
+# parameters, from rig_core's config/rig.yaml and the run's --params-file.
+actuator_node:
+  ros__parameters:
+    time_mode: lockstep        # lockstep: delay by stamps (samples); realtime: by the ROS clock
+    qos_depth: 1000            # messages kept per topic; must exceed delay_s / sample_period_s
+    expected_subscribers: 1    # readers of /rig/motor_torque to wait for before publishing

@@ -1,0 +1,11 @@
+# Settings of rig_monitor (rig_ros): it records what goes over the rig's topics during
+# a run and computes the run's metrics from it (the keys of `rigctl simulate --json`).
+rig_monitor:
+  ros__parameters:
+    time_mode: lockstep        # lockstep: stamps are k h from 0, the run ends with sample N;
+                               # realtime: indexed from the first sample, ends on SIGINT/SIGTERM
+    qos_depth: 1000            # messages kept per topic
+    scenario: fig3             # where the metric window and the VRF reference come from
+    metrics_path: ""           # write the metrics (JSON) here; also printed on stdout
+    samples_path: ""           # write every sample (CSV) here
+    grace_s: 1.0               # realtime: wait this long past the last sample's torque

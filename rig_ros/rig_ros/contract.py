@@ -1,0 +1,111 @@
+"""The topic contract of the rig (model spec, section 7), shared by every node and
+by the DAQ bridge: names, types, QoS, stamps and message conversion.
+
+| topic                  | type                          | content                                  |
+|------------------------|-------------------------------|------------------------------------------|
+| /rig/encoders          | sensor_msgs/JointState        | [top_drive, bit]: position th (rad),     |
+|                        |                               | velocity w (rad/s)                       |
+| /rig/bit_load          | geometry_msgs/WrenchStamped   | force.z WOB (N), torque.z TOB (N m)      |
+| /rig/torque_command    | geometry_msgs/WrenchStamped   | torque.z T_c (N m), from the controller  |
+| /rig/motor_torque      | geometry_msgs/WrenchStamped   | torque.z T_t (N m), applied by the motor |
+| /rig/controller_state  | sensor_msgs/JointState        | the SMC's internals, see CONTROLLER_STATE|
+| /clock                 | rosgraph_msgs/Clock           | simulated time (lockstep only)           |
+
+SI units; header.stamp is the sample instant, and a command carries the stamp of
+the sample it was computed from. The applied torque for sample instant t carries
+stamp t: with a converter delay tau it comes from the command stamped t - tau.
+"""
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+ENCODERS = "/rig/encoders"
+BIT_LOAD = "/rig/bit_load"
+TORQUE_COMMAND = "/rig/torque_command"
+MOTOR_TORQUE = "/rig/motor_torque"
+CONTROLLER_STATE = "/rig/controller_state"
+CLOCK = "/clock"
+
+JOINTS = ["top_drive", "bit"]
+FRAME_ID = "rig"
+# /rig/controller_state: JointState names and the quantity in position[i].
+CONTROLLER_STATE_FIELDS = [
+    ("surface", "s, sliding surface, rad/s"),
+    ("equivalent_torque", "T_eq, N m"),
+    ("switching_torque", "T_sw, N m"),
+    ("command_torque", "T_c = T_eq + T_sw (the open-loop torque while off), N m"),
+    ("enabled", "1 while the SMC is on, 0 while off"),
+]
+
+TIME_MODES = ("lockstep", "realtime")
+NS_PER_S = 1_000_000_000
+
+
+def rig_qos(depth):
+    """Reliable, volatile, keep-last ``depth``.
+
+    Reliable because a lost sample or command would stall (lockstep) or corrupt
+    (realtime) the loop. The depth bounds how many unacknowledged messages a writer
+    keeps: in lockstep the simulator runs ahead of the controller by up to the
+    converter delay (delay / h samples), so the depth must exceed that or the
+    oldest would be dropped. Volatile, so that a node restarted mid-run is not fed
+    stale history; nodes instead wait until their readers are matched before they
+    publish.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+def sample_period_ns(sample_period_s):
+    """h in integer nanoseconds; stamps are k * h_ns exactly."""
+    period_ns = round(sample_period_s * NS_PER_S)
+    if abs(period_ns - sample_period_s * NS_PER_S) > 1e-3 or period_ns <= 0:
+        raise ValueError(f"run.sample_period_s = {sample_period_s} s is not a whole number of "
+                         "nanoseconds")
+    return period_ns
+
+
+def to_stamp(ns):
+    return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+
+
+def from_stamp(stamp):
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def encoders_msg(stamp_ns, state):
+    msg = JointState()
+    msg.header.stamp = to_stamp(stamp_ns)
+    msg.header.frame_id = FRAME_ID
+    msg.name = JOINTS
+    msg.position = [state.theta_t, state.theta_b]
+    msg.velocity = [state.omega_t, state.omega_b]
+    return msg
+
+
+def read_encoders(msg):
+    """(stamp_ns, theta_t, theta_b, omega_t, omega_b) from /rig/encoders."""
+    theta_t, theta_b = msg.position
+    omega_t, omega_b = msg.velocity
+    return from_stamp(msg.header.stamp), theta_t, theta_b, omega_t, omega_b
+
+
+def wrench_msg(stamp_ns, torque_nm, force_n=0.0):
+    msg = WrenchStamped()
+    msg.header.stamp = to_stamp(stamp_ns)
+    msg.header.frame_id = FRAME_ID
+    msg.wrench.torque.z = float(torque_nm)
+    msg.wrench.force.z = float(force_n)
+    return msg
+
+
+def controller_state_msg(stamp_ns, output):
+    msg = JointState()
+    msg.header.stamp = to_stamp(stamp_ns)
+    msg.header.frame_id = FRAME_ID
+    msg.name = [name for name, _ in CONTROLLER_STATE_FIELDS]
+    msg.position = [output.surface, output.equivalent_nm, output.switching_nm, output.torque_nm,
+                    1.0 if output.on else 0.0]
+    return msg

@@ -1,0 +1,122 @@
+"""rig_monitor: collects /rig/encoders, /rig/torque_command and /rig/motor_torque
+during a run and computes the run's metrics from them (the keys of
+``rigctl simulate --json``), so that a graph run is judged by what went over the
+topics. Optionally writes every sample as CSV.
+"""
+
+import json
+import math
+import sys
+import time
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from rig_core import scenarios
+from rig_core.metrics import json_safe
+from rig_core.simulate import scenario_metrics
+from rig_ros import contract, parameters
+from rig_ros.inbox import Inbox
+from rig_ros.node_main import main as node_main
+
+PACKAGE = "rig_ros"
+COLUMNS = ("time_s", "theta_t_rad", "theta_b_rad", "omega_t_rad_s", "omega_b_rad_s",
+           "command_torque_nm", "motor_torque_nm")
+
+
+class RigMonitor(Node):
+    def __init__(self):
+        super().__init__("rig_monitor")
+        self.params, self.settings = parameters.declare(self, PACKAGE)
+        self.scenario = scenarios.get(self.settings["scenario"])
+        qos = contract.rig_qos(self.settings["qos_depth"])
+        self.h_ns = contract.sample_period_ns(self.params.run.sample_period_s)
+        self.n = self.params.n_samples
+        self.samples = np.full((self.n, len(COLUMNS)), np.nan)
+        self.first_stamp = 0 if self.settings["time_mode"] == "lockstep" else None
+        self.counts = {"encoders": 0, "commands": 0, "motor": 0, "outside": 0}
+        self.inbox = Inbox(self)
+        self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, qos)
+        self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, qos)
+        self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, self.on_motor, qos)
+        self.started = self.last = None
+
+    def row(self, stamp_ns):
+        if self.first_stamp is None:
+            self.first_stamp = stamp_ns
+        k = round((stamp_ns - self.first_stamp) / self.h_ns)
+        if 0 <= k < self.n:
+            return k
+        self.counts["outside"] += 1  # e.g. torques for after the run, from the delay line
+        return None
+
+    def on_encoders(self, msg):
+        stamp, theta_t, theta_b, omega_t, omega_b = contract.read_encoders(msg)
+        k = self.row(stamp)
+        self.started = self.started or time.monotonic()
+        self.last = time.monotonic()
+        if k is not None:
+            self.samples[k, :5] = ((stamp - self.first_stamp) / 1e9, theta_t, theta_b, omega_t,
+                                   omega_b)
+            self.counts["encoders"] += 1
+
+    def on_command(self, msg):
+        k = self.row(contract.from_stamp(msg.header.stamp))
+        if k is not None:
+            self.samples[k, 5] = msg.wrench.torque.z
+            self.counts["commands"] += 1
+
+    def on_motor(self, msg):
+        k = self.row(contract.from_stamp(msg.header.stamp))
+        if k is not None:
+            self.samples[k, 6] = msg.wrench.torque.z
+            self.counts["motor"] += 1
+
+    def complete(self):
+        return min(self.counts["encoders"], self.counts["commands"], self.counts["motor"]) >= self.n
+
+    def run(self):
+        if self.settings["time_mode"] == "lockstep":
+            self.inbox.spin_until(self.complete)
+        else:  # until shut down, or the last sample and its torque (or a grace period)
+            grace_s = self.settings["grace_s"] + self.params.actuator.delay_s
+            self.inbox.spin_until(lambda: self.complete() or (
+                self.counts["encoders"] >= self.n and time.monotonic() - self.last > grace_s))
+        self.finish()
+        return 0
+
+    def finish(self):
+        have = ~np.isnan(self.samples[:, 0])
+        rows = self.samples[have]
+        if not len(rows):
+            self.get_logger().error("no samples received")
+            return
+        torque = rows[:, 6].copy()
+        # A sample whose applied torque never came (end of a realtime run): hold the last.
+        for i in range(len(torque)):
+            if math.isnan(torque[i]):
+                torque[i] = torque[i - 1] if i else self.params.controller.open_loop_torque_nm
+        wall_s = (self.last - self.started) if self.started else 0.0
+        result = scenario_metrics(self.scenario, self.params, rows[:, 0], rows[:, 4], torque, wall_s)
+        result.update({"time_mode": self.settings["time_mode"], "samples_expected": self.n,
+                       "samples_received": int(have.sum()),
+                       "commands_received": self.counts["commands"],
+                       "motor_torques_received": self.counts["motor"]})
+        text = json.dumps(json_safe(result))
+        print(text, flush=True)
+        if self.settings["metrics_path"]:
+            with open(self.settings["metrics_path"], "w") as f:
+                f.write(text + "\n")
+        if self.settings["samples_path"]:
+            np.savetxt(self.settings["samples_path"], rows, delimiter=",",
+                       header=",".join(COLUMNS), comments="", fmt="%.17g")
+
+
+def main(args=None):
+    return node_main(RigMonitor, "rig_monitor")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,72 @@
+"""ROS parameters of the rig's nodes.
+
+Every node declares all of the core's parameters under their YAML names
+(``plant.J_t``, ``controller.on_intervals_s``, ...; defaults from rig_core's
+config/rig.yaml) and its own settings (defaults from its package's
+config/<package>.yaml). Both are loaded with ``--ros-args --params-file``; the core
+validates them and a bad or unknown one stops the node at start with the key named.
+
+ROS parameters cannot hold null or nested lists: see rig_core.params.to_ros_value
+for the form the core's values take (absent torque limits -.inf / .inf, on/off
+intervals as a flat list).
+"""
+
+from pathlib import Path
+
+import yaml
+from ament_index_python.packages import get_package_share_directory
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.parameter import Parameter
+
+from rig_core import params as rig_params
+
+from .contract import TIME_MODES
+
+
+def _settings_defaults(package):
+    path = Path(get_package_share_directory(package)) / "config" / f"{package}.yaml"
+    tree = yaml.safe_load(path.read_text()) or {}
+    for group in tree.values():
+        if isinstance(group, dict) and "ros__parameters" in group:
+            return rig_params.flatten(group["ros__parameters"])
+    return {}
+
+
+def _declare(node, key, default, description, dynamic):
+    descriptor = ParameterDescriptor(description=description, dynamic_typing=dynamic)
+    try:
+        return node.declare_parameter(key, default, descriptor).value
+    except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+        raise rig_params.ParameterError(f"{key}: {exc}") from None
+
+
+def declare(node, package, owns_time=False):
+    """Declare and validate; returns (RigParams, {setting: value}).
+
+    In lockstep every node but the one that owns time runs on sim time (/clock).
+
+    Raises rig_core.params.ParameterError naming the key on any bad or unknown value.
+    """
+    units = {key: (unit, doc) for key, unit, _, doc in rig_params.describe()}
+    flat = {}
+    for key, value in rig_params.default_flat().items():
+        unit, doc = units[key]
+        raw = _declare(node, key, rig_params.to_ros_value(key, value), f"{doc} [{unit}]",
+                       dynamic=True)
+        flat[key] = rig_params.from_ros_value(key, raw)
+    settings = {key: _declare(node, key, value, f"{package} setting", dynamic=False)
+                for key, value in _settings_defaults(package).items()}
+    # Overrides nobody declared are typos: refuse them rather than run with defaults.
+    declared = set(flat) | set(settings) | {"use_sim_time"}
+    unknown = sorted(k for k in node._parameter_overrides if k not in declared
+                     and not k.startswith("qos_overrides."))
+    if unknown:
+        raise rig_params.ParameterError(f"{unknown[0]}: unknown parameter of {node.get_name()}")
+    if settings.get("time_mode", TIME_MODES[0]) not in TIME_MODES:
+        raise rig_params.ParameterError(f"time_mode = {settings['time_mode']!r}: must be one of "
+                                        + ", ".join(TIME_MODES))
+    params = rig_params.from_flat(flat)
+    if settings.get("time_mode") == "lockstep" and not owns_time:
+        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+    return params, settings

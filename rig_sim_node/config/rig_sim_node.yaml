@@ -1,0 +1,10 @@
+# Settings of rig_sim_node. The rig's own parameters (plant.*, bit.*, run.*, ...)
+# come from rig_core's config/rig.yaml and the run's --params-file.
+rig_sim_node:
+  ros__parameters:
+    time_mode: lockstep        # lockstep: this node owns time (publishes /clock, waits for
+                               # each sample's torque); realtime: wall-clock timer, torque held
+    qos_depth: 1000            # messages kept per topic; must exceed delay_s / sample_period_s
+    expected_subscribers: 1    # readers of /rig/encoders to wait for before the first sample
+    patience_s: 2.0            # lockstep: wall s without a sample's torque before saying so
+    report_path: ""            # realtime: write timing statistics (JSON) to this file

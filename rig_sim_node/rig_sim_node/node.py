@@ -1,0 +1,152 @@
+"""rig_sim_node: the two-disk rig. Publishes /rig/encoders and /rig/bit_load each
+sample and applies /rig/motor_torque.
+
+lockstep: publishes /clock and the sample at t_k, waits for the motor torque
+stamped t_k, integrates to t_k + h. realtime: steps on a wall-clock timer; the
+interval [t_k, t_k + h] gets the torque stamped t_k if it has arrived, else the
+latest one (a late sample).
+"""
+
+import json
+import math
+import time
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from rig_core.plant import plant_step, rest_state, torque_on_bit
+from rig_ros import contract, parameters
+from rig_ros.inbox import Inbox
+from rig_ros.node_main import main as node_main
+from rig_ros.node_main import wait_for_readers, wait_for_writers
+
+PACKAGE = "rig_sim_node"
+
+
+class RigSimNode(Node):
+    def __init__(self):
+        super().__init__(PACKAGE)
+        self.params, self.settings = parameters.declare(self, PACKAGE, owns_time=True)
+        qos = contract.rig_qos(self.settings["qos_depth"])
+        self.inbox = Inbox(self)
+        self.h_s = self.params.run.sample_period_s
+        self.h_ns = contract.sample_period_ns(self.h_s)
+        self.plant, self.bit = self.params.plant_model(), self.params.bit_model()
+        self.state = rest_state()
+        self.step(0.0)  # load the compiled kernels now, not at the first sample
+        torque_on_bit(self.state, self.plant, self.bit)
+        self.state = rest_state()
+        self.encoders_pub = self.inbox.publisher(JointState, contract.ENCODERS, qos)
+        self.bit_load_pub = self.inbox.publisher(WrenchStamped, contract.BIT_LOAD, qos)
+        self.clock_pub = self.inbox.publisher(Clock, contract.CLOCK, qos)
+        self.torque_sub = self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE,
+                                               self.on_motor_torque, qos)
+        self.torques = {}   # stamp (ns) -> applied torque (N m)
+        self.arrivals = []  # realtime: (stamp ns, arrival ns)
+        self.rejected = 0
+
+    def on_motor_torque(self, msg):
+        torque = msg.wrench.torque.z
+        if not math.isfinite(torque):
+            self.rejected += 1
+            self.get_logger().error(f"refused a non-finite motor torque ({torque})",
+                                    throttle_duration_sec=1.0)
+            return
+        stamp = contract.from_stamp(msg.header.stamp)
+        self.torques[stamp] = torque
+        if self.settings["time_mode"] == "realtime":
+            self.arrivals.append((stamp, time.time_ns()))
+
+    def publish_sample(self, stamp_ns):
+        if self.settings["time_mode"] == "lockstep":
+            self.clock_pub.publish(Clock(clock=contract.to_stamp(stamp_ns)))
+        self.encoders_pub.publish(contract.encoders_msg(stamp_ns, self.state))
+        self.bit_load_pub.publish(contract.wrench_msg(
+            stamp_ns, torque_on_bit(self.state, self.plant, self.bit), self.params.bit.W_b))
+
+    def step(self, torque_nm):
+        self.state = plant_step(self.state, torque_nm, self.h_s, self.params.substeps,
+                                self.plant, self.bit)
+
+    def run(self):
+        # The controller reads samples only once the converter and the monitor read its
+        # commands, and the converter reads commands only once we read its torque: the
+        # readers of our samples mean that the whole chain is connected.
+        if not (wait_for_readers(self, self.encoders_pub, self.settings["expected_subscribers"])
+                and wait_for_writers(self, self.torque_sub, 1)):
+            return 0
+        if self.settings["time_mode"] == "lockstep":
+            return self.run_lockstep()
+        return self.run_realtime()
+
+    def run_lockstep(self):
+        n = self.params.n_samples
+        for k in range(n):
+            stamp = k * self.h_ns
+            self.publish_sample(stamp)
+
+            def say(k=k, stamp=stamp):
+                self.get_logger().warning(
+                    f"waiting for {contract.MOTOR_TORQUE} stamped {stamp / 1e9:.6f} s (sample {k}) "
+                    f"for over {self.settings['patience_s']} s: are actuator_node and "
+                    "smc_controller_node running?")
+            if not self.inbox.spin_until(lambda: stamp in self.torques,
+                                         patience_s=self.settings["patience_s"], on_impatience=say):
+                return 0
+            torque = self.torques.pop(stamp)
+            if k + 1 < n:
+                self.step(torque)
+        self.get_logger().info(f"lockstep run done: {n} samples, {self.params.run.duration_s} s")
+        return 0
+
+    def run_realtime(self):
+        n = self.params.n_samples
+        start_ns = self.get_clock().now().nanoseconds
+        start = time.monotonic()
+        held = self.params.controller.open_loop_torque_nm  # the converter's hold
+        hold_ns = round(self.params.actuator.delay_s * 1e9)
+        late_ticks = late_torques = 0
+        self.publish_sample(start_ns)
+        for k in range(1, n):
+            deadline = start + k * self.h_s
+            if not self.inbox.spin_until(lambda: time.monotonic() >= deadline, deadline=deadline):
+                break
+            if time.monotonic() - deadline > 0.5 * self.h_s:
+                late_ticks += 1
+            due = start_ns + (k - 1) * self.h_ns
+            if due not in self.torques and due >= start_ns + hold_ns:
+                late_torques += 1  # (before hold_ns the converter holds the open-loop torque)
+            arrived = [s for s in self.torques if s <= due]
+            if arrived:
+                held = self.torques[max(arrived)]
+                for s in arrived:
+                    del self.torques[s]
+            self.step(held)
+            self.publish_sample(start_ns + k * self.h_ns)
+        self.report(late_ticks, late_torques, k + 1)
+        return 0
+
+    def report(self, late_ticks, late_torques, samples):
+        delay_ns = round(self.params.actuator.delay_s * 1e9)
+        latency_ms = np.array([(arrival - stamp) / 1e6 for stamp, arrival in self.arrivals])
+        stats = {"samples": samples, "rate_hz": 1.0 / self.h_s, "late_ticks": late_ticks,
+                 "late_torques": late_torques, "converter_delay_s": delay_ns / 1e9,
+                 "latency_p50_ms": float(np.percentile(latency_ms, 50)) if latency_ms.size else None,
+                 "latency_p99_ms": float(np.percentile(latency_ms, 99)) if latency_ms.size else None,
+                 "latency_max_ms": float(latency_ms.max()) if latency_ms.size else None,
+                 "rejected_torques": self.rejected}
+        self.get_logger().info("realtime run done: " + json.dumps(stats))
+        if self.settings["report_path"]:
+            with open(self.settings["report_path"], "w") as f:
+                json.dump(stats, f)
+
+
+def main(args=None):
+    return node_main(RigSimNode, PACKAGE)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
