@@ -9,7 +9,7 @@ PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' \
                       -o -path '*/resource/*' \))
 ENV := source scripts/env.sh &&
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test reproduce bench clean
 
 setup: $(WS)/install/.built
 
@@ -43,15 +43,21 @@ $(WS)/install/.built: $(VENV)/.installed $(VENV)/bin/ros2 $(PACKAGE_FILES)
 	   END {exit bad}'
 	touch $@
 
+# The node graph in lockstep on fig9 (200 s simulated); prints the run's metrics.
 demo: setup
-	$(ENV) rigctl reproduce --out bags/reproduce
-	cat bags/reproduce/results.md
+	scripts/run_rig.sh --scenario fig9
 
 test: setup
 	$(ENV) python -m pytest
 
+# Every scenario offline: the paper's figures and tables into bags/reproduce/.
+reproduce: setup
+	$(ENV) rigctl reproduce --out bags/reproduce
+	cat bags/reproduce/results.md
+
 bench: setup
 	$(ENV) python bench/offline.py
+	$(ENV) python bench/graph.py
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log

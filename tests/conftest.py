@@ -1,29 +1,17 @@
-"""Shared test helpers. `make test` runs pytest inside scripts/env.sh's environment."""
+"""Shared fixtures. `make test` runs pytest inside scripts/env.sh's environment."""
 
-import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "bench"))  # the independent scipy reference lives there
+TESTS = Path(__file__).resolve().parent
+sys.path.insert(0, str(TESTS))                   # helpers, graph_helpers
+sys.path.insert(0, str(TESTS.parent / "bench"))  # the independent scipy reference
 
-
-def rigctl(*args, check=True, timeout=300):
-    """Run the installed rigctl; returns the CompletedProcess."""
-    result = subprocess.run(["rigctl", *map(str, args)], capture_output=True, text=True,
-                            timeout=timeout)
-    if check and result.returncode != 0:
-        raise AssertionError(f"rigctl {' '.join(map(str, args))} exited {result.returncode}:\n"
-                             f"{result.stderr}")
-    return result
-
-
-def rigctl_json(*args):
-    return json.loads(rigctl(*args, "--json").stdout)
+from graph_helpers import new_domain_id  # noqa: E402
+from helpers import ROOT  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -35,3 +23,12 @@ def root():
 def _environment():
     if "RIG_ROOT" not in os.environ:
         pytest.exit("run the tests with `make test` (or after `source scripts/env.sh`)", 2)
+
+
+@pytest.fixture
+def ros_env(monkeypatch):
+    """A ROS domain of the test's own, localhost-only discovery."""
+    domain = str(new_domain_id())
+    monkeypatch.setenv("ROS_DOMAIN_ID", domain)
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return dict(os.environ)

@@ -27,7 +27,7 @@ class ActuatorNode(Node):
     def __init__(self):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE)
-        self.qos = qos = contract.rig_qos(self.settings["qos_depth"])
+        self.qos = qos = contract.rig_qos()
         self.inbox = Inbox(self)
         self.model = self.params.converter_model()
         saturate(0.0, self.model)  # load the compiled kernel now

@@ -4,5 +4,4 @@
 actuator_node:
   ros__parameters:
     time_mode: lockstep        # lockstep: delay by stamps (samples); realtime: by the ROS clock
-    qos_depth: 1000            # messages kept per topic; must exceed delay_s / sample_period_s
     expected_subscribers: 1    # readers of /rig/motor_torque to wait for before publishing

@@ -4,7 +4,6 @@ rig_monitor:
   ros__parameters:
     time_mode: lockstep        # lockstep: stamps are k h from 0, the run ends with sample N;
                                # realtime: indexed from the first sample, ends on SIGINT/SIGTERM
-    qos_depth: 1000            # messages kept per topic
     scenario: fig3             # where the metric window and the VRF reference come from
     metrics_path: ""           # write the metrics (JSON) here; also printed on stdout
     samples_path: ""           # write every sample (CSV) here

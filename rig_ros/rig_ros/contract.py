@@ -43,19 +43,19 @@ TIME_MODES = ("lockstep", "realtime")
 NS_PER_S = 1_000_000_000
 
 
-def rig_qos(depth):
-    """Reliable, volatile, keep-last ``depth``.
+def rig_qos():
+    """Reliable, keep-all, volatile: the QoS of every rig topic.
 
-    Reliable because a lost sample or command would stall (lockstep) or corrupt
-    (realtime) the loop. The depth bounds how many unacknowledged messages a writer
-    keeps: in lockstep the simulator runs ahead of the controller by up to the
-    converter delay (delay / h samples), so the depth must exceed that or the
-    oldest would be dropped. Volatile, so that a node restarted mid-run is not fed
-    stale history; nodes instead wait until their readers are matched before they
-    publish.
+    Reliable, because a lost sample or command would stall (lockstep) or corrupt
+    (realtime) the loop. Keep-all, so that a writer holds each message until every
+    reader has acknowledged it: a slow reader (the monitor, a recorder) delays and
+    never loses. (Keep-last N overwrites unacknowledged messages once a reader falls N
+    behind: seen here with N = 1000 in a 200 s lockstep run.) Volatile, so that a node
+    restarted mid-run is not fed stale history; nodes instead wait until their readers
+    are matched before they publish.
     """
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 def sample_period_ns(sample_period_s):

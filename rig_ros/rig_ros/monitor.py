@@ -31,7 +31,7 @@ class RigMonitor(Node):
         super().__init__("rig_monitor")
         self.params, self.settings = parameters.declare(self, PACKAGE)
         self.scenario = scenarios.get(self.settings["scenario"])
-        qos = contract.rig_qos(self.settings["qos_depth"])
+        qos = contract.rig_qos()
         self.h_ns = contract.sample_period_ns(self.params.run.sample_period_s)
         self.n = self.params.n_samples
         self.samples = np.full((self.n, len(COLUMNS)), np.nan)

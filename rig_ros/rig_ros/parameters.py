@@ -63,6 +63,9 @@ def declare(node, package, owns_time=False):
                      and not k.startswith("qos_overrides."))
     if unknown:
         raise rig_params.ParameterError(f"{unknown[0]}: unknown parameter of {node.get_name()}")
+    for key, value in settings.items():  # counts, periods: none is negative
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and value < 0:
+            raise rig_params.ParameterError(f"{key} = {value}: must be >= 0")
     if settings.get("time_mode", TIME_MODES[0]) not in TIME_MODES:
         raise rig_params.ParameterError(f"time_mode = {settings['time_mode']!r}: must be one of "
                                         + ", ".join(TIME_MODES))

@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -24,13 +25,15 @@ from rig_ros.node_main import main as node_main
 from rig_ros.node_main import wait_for_readers, wait_for_writers
 
 PACKAGE = "rig_sim_node"
+# Wall seconds to wait at the end for readers to acknowledge every sample.
+ACK_TIMEOUT_S = 30.0
 
 
 class RigSimNode(Node):
     def __init__(self):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE, owns_time=True)
-        qos = contract.rig_qos(self.settings["qos_depth"])
+        qos = contract.rig_qos()
         self.inbox = Inbox(self)
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
@@ -45,6 +48,7 @@ class RigSimNode(Node):
         self.torque_sub = self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE,
                                                self.on_motor_torque, qos)
         self.torques = {}   # stamp (ns) -> applied torque (N m)
+        self.newest_torque = -1  # newest stamp (ns) received: the converter's progress
         self.arrivals = []  # realtime: (stamp ns, arrival ns)
         self.rejected = 0
 
@@ -57,6 +61,7 @@ class RigSimNode(Node):
             return
         stamp = contract.from_stamp(msg.header.stamp)
         self.torques[stamp] = torque
+        self.newest_torque = max(self.newest_torque, stamp)
         if self.settings["time_mode"] == "realtime":
             self.arrivals.append((stamp, time.time_ns()))
 
@@ -78,12 +83,24 @@ class RigSimNode(Node):
         if not (wait_for_readers(self, self.encoders_pub, self.settings["expected_subscribers"])
                 and wait_for_writers(self, self.torque_sub, 1)):
             return 0
-        if self.settings["time_mode"] == "lockstep":
-            return self.run_lockstep()
-        return self.run_realtime()
+        code = self.run_lockstep() if self.settings["time_mode"] == "lockstep" else self.run_realtime()
+        # A writer's unacknowledged messages die with it: let slower readers (the monitor,
+        # a recorder) have every sample before this process ends.
+        for publisher in (self.encoders_pub, self.bit_load_pub, self.clock_pub):
+            if not publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+                self.get_logger().warning(f"{publisher.topic_name}: not every reader acknowledged "
+                                          f"every sample within {ACK_TIMEOUT_S} s")
+        return code
 
     def run_lockstep(self):
         n = self.params.n_samples
+        self.get_logger().info(f"lockstep run: {n} samples at h = {self.h_s} s")
+        # The converter's delay lets us run ahead of the controller, but a long lead
+        # puts hundreds of messages in flight, and a burst the middleware drops stalls
+        # the loop until its reliable repair: keep the lead to max_lead_samples. The
+        # torque stamped t + tau means that the command for t has been made.
+        lead_ns = (self.settings["max_lead_samples"]
+                   - self.params.converter_model().delay_samples) * self.h_ns
         for k in range(n):
             stamp = k * self.h_ns
             self.publish_sample(stamp)
@@ -93,8 +110,10 @@ class RigSimNode(Node):
                     f"waiting for {contract.MOTOR_TORQUE} stamped {stamp / 1e9:.6f} s (sample {k}) "
                     f"for over {self.settings['patience_s']} s: are actuator_node and "
                     "smc_controller_node running?")
-            if not self.inbox.spin_until(lambda: stamp in self.torques,
-                                         patience_s=self.settings["patience_s"], on_impatience=say):
+            if not self.inbox.spin_until(
+                    lambda: stamp in self.torques and self.newest_torque >= min(
+                        stamp - lead_ns, (n - 1) * self.h_ns),
+                    patience_s=self.settings["patience_s"], on_impatience=say):
                 return 0
             torque = self.torques.pop(stamp)
             if k + 1 < n:
@@ -104,6 +123,7 @@ class RigSimNode(Node):
 
     def run_realtime(self):
         n = self.params.n_samples
+        self.get_logger().info(f"realtime run: {n} samples at h = {self.h_s} s")
         start_ns = self.get_clock().now().nanoseconds
         start = time.monotonic()
         held = self.params.controller.open_loop_torque_nm  # the converter's hold

@@ -5,5 +5,4 @@ smc_controller_node:
   ros__parameters:
     time_mode: lockstep        # lockstep: samples are indexed by stamp (t = k h from 0);
                                # realtime: from the first sample received
-    qos_depth: 1000            # messages kept per topic; must exceed delay_s / sample_period_s
     expected_subscribers: 1    # readers of /rig/torque_command to wait for before publishing

@@ -29,7 +29,7 @@ class SmcControllerNode(Node):
     def __init__(self):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE)
-        self.qos = qos = contract.rig_qos(self.settings["qos_depth"])
+        self.qos = qos = contract.rig_qos()
         self.inbox = Inbox(self)
         self.gains = self.params.smc_gains()
         self.h_s = self.params.run.sample_period_s

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from conftest import rigctl, rigctl_json
+from helpers import rigctl, rigctl_json
 
 SIMULATE_KEYS = {"scenario", "duration_s", "sample_period_s", "window_s", "amplitude_rad_s",
                  "mean_bit_velocity_rad_s", "stuck_fraction", "stick_slip_period_s",

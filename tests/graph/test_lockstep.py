@@ -1,0 +1,76 @@
+"""The lockstep node graph against the offline simulator: same samples, every stamp."""
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from graph_helpers import offline, run_rig, start_rig
+
+COMPARED = ("time_s", "theta_t_rad", "theta_b_rad", "omega_t_rad_s", "omega_b_rad_s",
+            "motor_torque_nm", "command_torque_nm")
+
+
+def assert_same_samples(graph, reference, tolerance=1e-9):
+    assert len(graph) == len(reference)
+    for column in COMPARED:
+        difference = np.max(np.abs(graph[column] - reference[column]))
+        assert difference <= tolerance, f"{column} differs by {difference}"
+
+
+@pytest.mark.parametrize("scenario", ["fig3", "fig4a", "fig8a"])
+def test_lockstep_graph_publishes_the_offline_samples(tmp_path, ros_env, scenario):
+    run = run_rig(tmp_path, ros_env, "--scenario", scenario, "--duration", "40")
+    reference, reference_metrics = offline(tmp_path, scenario, "--duration", "40")
+    assert_same_samples(run.samples, reference)
+    m = run.metrics
+    assert m["samples_received"] == m["samples_expected"] == 4001
+    assert m["commands_received"] == m["motor_torques_received"] == 4001
+    for key in ("amplitude_rad_s", "mean_bit_velocity_rad_s", "stuck_fraction",
+                "final_motor_torque_nm", "vrf_percent"):
+        assert m[key] == reference_metrics[key]
+    # the comparison has teeth: the bit sticks, and the controller acts after 30 s
+    samples = run.samples
+    assert np.any(samples["omega_b_rad_s"] == 0.0)
+    controlled = samples["command_torque_nm"][samples["time_s"] > 30.0] != 39.57
+    assert controlled.all() == (scenario != "fig3")
+
+
+def test_two_lockstep_runs_give_identical_samples(tmp_path, ros_env):
+    first = run_rig(tmp_path / "a", ros_env, "--scenario", "fig8a", "--duration", "20").samples
+    second = run_rig(tmp_path / "b", ros_env, "--scenario", "fig8a", "--duration", "20").samples
+    for column in COMPARED:
+        np.testing.assert_array_equal(first[column], second[column])
+
+
+def test_fig9_switch_instants_take_effect_at_their_samples(tmp_path, ros_env):
+    run = run_rig(tmp_path, ros_env, "--scenario", "fig9")
+    reference, _ = offline(tmp_path, "fig9")
+    assert_same_samples(run.samples, reference)
+    command = run.samples["command_torque_nm"]
+    open_loop = 39.57
+    # off before 30.6 s and from 60.6 s to 110.45 s and after 150.4 s: the open-loop torque
+    for k_on, k_off in ((3060, 6060), (11045, 15040)):
+        assert command[k_on - 1] == open_loop and command[k_on] != open_loop
+        assert command[k_off - 1] != open_loop and command[k_off] == open_loop
+        assert np.all(command[k_on:k_off] != open_loop)
+    assert np.all(command[:3060] == open_loop) and np.all(command[15040:] == open_loop)
+
+
+def test_the_simulator_never_steps_on_stale_input(tmp_path, ros_env):
+    # Freeze the converter mid-run: the simulator says once what it waits for, does
+    # not step, and resumes when the torque comes; the samples are unchanged.
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", "--duration", "60")
+    assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=60), run.log("rig_sim_node")
+    time.sleep(0.5)
+    actuator = run.pid_of("actuator_node")
+    os.kill(actuator, signal.SIGSTOP)
+    time.sleep(3.5)  # > the simulator's patience (2 s)
+    os.kill(actuator, signal.SIGCONT)
+    assert run.wait() == 0, run.stderr
+    log = run.log("rig_sim_node")
+    assert log.count("waiting for /rig/motor_torque stamped") == 1, log
+    reference, _ = offline(tmp_path, "fig8a")
+    assert_same_samples(run.samples, reference)

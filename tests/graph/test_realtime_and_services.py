@@ -1,0 +1,62 @@
+"""Realtime mode on a wall-clock timer, and switching the controller by its service."""
+
+import time
+
+import numpy as np
+import rclpy
+from std_srvs.srv import SetBool
+
+from graph_helpers import offline, run_rig, start_rig
+
+
+def test_realtime_fig3_runs_on_schedule_at_100_hz(tmp_path, ros_env):
+    run = run_rig(tmp_path, ros_env, "--scenario", "fig3", "--duration", "10", "--realtime")
+    m = run.metrics
+    late_limit = 10  # samples of 1001 (1 %)
+    print(f"\nrealtime fig3 100 Hz: latency p50 {m['latency_p50_ms']:.3f} ms, p99 "
+          f"{m['latency_p99_ms']:.3f} ms, late ticks {m['late_ticks']}, late torques "
+          f"{m['late_torques']}")
+    assert m["samples_received"] == m["samples_expected"] == 1001
+    assert m["late_ticks"] <= late_limit and m["late_torques"] <= late_limit
+    assert 9.9 <= m["wall_s"] <= 10.5  # it took real time
+    stamps = run.samples["time_s"]
+    assert np.allclose(np.diff(stamps), 0.01, atol=1e-9)  # no sample skipped
+    _, lockstep = offline(tmp_path, "fig3", "--duration", "10")
+    assert abs(m["stuck_fraction"] - lockstep["stuck_fraction"]) <= 0.1
+
+
+def call_enable(domain_env, on, timeout_s=60.0):
+    """Call /smc_controller_node/enable from this process; returns the response."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(domain_env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node("test_enable_client", context=context)
+    try:
+        client = node.create_client(SetBool, "/smc_controller_node/enable")
+        assert client.wait_for_service(timeout_sec=timeout_s)
+        future = client.call_async(SetBool.Request(data=on))
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        executor.spin_until_future_complete(future, timeout_sec=timeout_s)
+        return future.result()
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def test_enable_service_switches_the_controller_at_the_next_sample(tmp_path, ros_env):
+    # fig3's schedule never switches on; the service does, mid-run.
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--duration", "200")
+    assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=60)
+    time.sleep(0.5)
+    response = call_enable(ros_env, True)
+    assert response.success and "on" in response.message
+    assert run.wait() == 0, run.stderr
+    command = run.samples["command_torque_nm"]
+    on = command != 39.57
+    first = int(np.argmax(on))
+    assert 0 < first < len(command) - 8000
+    assert np.all(on[first:]) and not np.any(on[:first])
+    assert "SMC on from the next sample" in run.log("smc_controller_node")
+    # and it does what the SMC does: no stick in the last 50 s
+    tail = run.samples["omega_b_rad_s"][-5000:]
+    assert np.all(tail != 0.0)

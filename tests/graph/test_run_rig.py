@@ -1,0 +1,91 @@
+"""scripts/run_rig.sh and `ros2 run`: options, bad parameters, failures, Ctrl-C."""
+
+import signal
+import subprocess
+import time
+
+import pytest
+
+from graph_helpers import start_rig
+from helpers import ROOT
+
+RUN_RIG = str(ROOT / "scripts" / "run_rig.sh")
+
+
+def run(args, env, timeout=120):
+    return subprocess.run(args, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--bag", "x"], ["--bag", "not available yet"]),
+    (["--plant", "daq"], ["--plant daq", "not available yet"]),
+    (["--plant", "real"], ["--plant must be sim or daq"]),
+    (["--frobnicate"], ["unknown option --frobnicate"]),
+    (["--scenario"], ["--scenario needs a value"]),
+    (["--set", "plant.J_t=-1"], ["plant.J_t = -1 kg m^2", "> 0"]),
+    (["--scenario", "fig99"], ["scenario 'fig99' is unknown"]),
+])
+def test_refusals_exit_2_with_a_clear_message(ros_env, tmp_path, args, words):
+    result = run([RUN_RIG, "--out", str(tmp_path), *args], ros_env)
+    assert result.returncode == 2, result.stderr
+    for word in words:
+        assert word in result.stderr
+    assert not list(tmp_path.glob("*.log"))  # no node was started
+
+
+def test_a_node_failure_stops_every_process_and_fails_the_run(ros_env, tmp_path):
+    rig = start_rig(tmp_path, ros_env, "--scenario", "fig8a", "--duration", "600")
+    assert rig.wait_for_log("rig_sim_node", "lockstep run:", timeout=60)
+    subprocess.run(["kill", "-KILL", str(rig.pid_of("smc_controller_node"))], check=True)
+    assert rig.wait(timeout=60) == 1
+    assert "failed: smc_controller_node" in rig.stderr
+    assert rig.node_pids() == []
+
+
+def test_ctrl_c_stops_every_process_by_pid(ros_env, tmp_path):
+    rig = start_rig(tmp_path, ros_env, "--scenario", "fig8a", "--duration", "600")
+    assert rig.wait_for_log("rig_sim_node", "lockstep run:", timeout=60)
+    time.sleep(0.5)
+    rig.process.send_signal(signal.SIGINT)
+    assert rig.wait(timeout=60) == 130, rig.stderr
+    assert rig.node_pids() == []
+    # what ran until then is measured and printed
+    assert rig.metrics["samples_received"] > 0
+    assert '"scenario": "fig8a"' in rig.stdout
+
+
+def test_ros2_run_resolves_executables_of_the_built_workspace(ros_env):
+    result = run(["ros2", "run", "rig_core", "rigctl", "scenarios"], ros_env)
+    assert result.returncode == 0 and "fig8a" in result.stdout
+    prefixed = run(["ros2", "run", "--prefix", "echo PREFIX", "rig_sim_node", "rig_sim_node",
+                    "--ros-args", "-p", "x:=1"], ros_env)
+    expected = str(ROOT / "ros2_ws" / "install" / "rig_sim_node" / "lib" / "rig_sim_node" /
+                   "rig_sim_node")
+    assert prefixed.stdout.split() == ["PREFIX", expected, "--ros-args", "-p", "x:=1"]
+    missing = run(["ros2", "run", "no_such_package", "x"], ros_env)
+    assert missing.returncode == 1 and "Package 'no_such_package' not found" in missing.stderr
+    no_exe = run(["ros2", "run", "rig_core", "no_such_executable"], ros_env)
+    assert no_exe.returncode == 1 and "No executable found" in no_exe.stderr
+
+
+def test_ros2_fallback_refuses_other_verbs(ros_env):
+    fallback = (ROOT / ".venv" / "bin" / "ros2").read_text()
+    if "fallback" not in fallback:
+        pytest.skip("a real ros2cli is installed")
+    result = run(["ros2", "topic", "list"], ros_env)
+    assert result.returncode == 1 and "need a ROS 2 installation" in result.stderr
+
+
+@pytest.mark.parametrize("node, args, words", [
+    ("rig_sim_node", ["-p", "plant.J_t:=-1.0"], ["plant.J_t = -1.0 kg m^2", "> 0"]),
+    ("smc_controller_node", ["-p", "controller.lambda:=fast"], ["controller.lambda", "not a number"]),
+    ("actuator_node", ["-p", "time_mode:=sometimes"], ["time_mode", "lockstep, realtime"]),
+    ("rig_sim_node", ["-p", "max_lead_samples:=many"], ["max_lead_samples"]),
+    ("rig_sim_node", ["-p", "max_lead_samples:=-5"], ["max_lead_samples = -5", ">= 0"]),
+    ("rig_sim_node", ["-p", "plant.J_tt:=1.0"], ["plant.J_tt", "unknown parameter"]),
+])
+def test_a_node_with_a_bad_parameter_stops_at_start_naming_it(ros_env, node, args, words):
+    result = run(["ros2", "run", node, node, "--ros-args", *args], ros_env, timeout=60)
+    assert result.returncode == 2, result.stderr
+    for word in words:
+        assert word in result.stderr

@@ -1,0 +1,98 @@
+"""Helpers for tests that run the node graph (each with the ros_env fixture: its own
+ROS domain and localhost-only discovery, so that runs never cross-talk)."""
+
+import itertools
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+from helpers import ROOT
+
+_domains = itertools.count()
+
+
+def new_domain_id():
+    # 1..100 (larger ids reach Linux's ephemeral ports), distinct within a session
+    return 1 + (os.getpid() * 7 + next(_domains)) % 100
+
+
+class GraphRun:
+    """A finished (or running) scripts/run_rig.sh with its output folder."""
+
+    def __init__(self, out_dir, process):
+        self.out_dir = out_dir
+        self.process = process
+        self.stdout = self.stderr = ""
+
+    def wait(self, timeout=240):
+        self.stdout, self.stderr = self.process.communicate(timeout=timeout)
+        return self.process.returncode
+
+    @property
+    def metrics(self):
+        """The metrics run_rig.sh printed (the monitor's, merged with the simulator's
+        realtime statistics)."""
+        return json.loads(self.stdout)
+
+    @property
+    def samples(self):
+        return np.genfromtxt(self.out_dir / "samples.csv", delimiter=",", names=True)
+
+    def log(self, node):
+        return (self.out_dir / f"{node}.log").read_text()
+
+    def node_pids(self):
+        """PIDs of node processes of this run still alive (matched by its params file)."""
+        out = subprocess.run(["pgrep", "-f", str(self.out_dir / "params.yaml")],
+                             capture_output=True, text=True).stdout
+        return [int(p) for p in out.split()]
+
+    def pid_of(self, node):
+        """PID of this run's process of ``node`` (e.g. "actuator_node"), or None."""
+        for pid in self.node_pids():
+            try:
+                with open(f"/proc/{pid}/cmdline", "rb") as f:
+                    if f"lib/{node}/".encode() in f.read():
+                        return pid
+            except OSError:
+                pass
+        return None
+
+    def wait_for_log(self, node, text, timeout=60):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            path = self.out_dir / f"{node}.log"
+            if path.exists() and text in path.read_text():
+                return True
+            time.sleep(0.1)
+        return False
+
+
+def start_rig(tmp_path, env, *args):
+    out_dir = tmp_path / "run"
+    process = subprocess.Popen([str(ROOT / "scripts" / "run_rig.sh"), *map(str, args), "--json",
+                                "--out", str(out_dir), "--timeout", "200"],
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return GraphRun(out_dir, process)
+
+
+def run_rig(tmp_path, env, *args, timeout=240):
+    run = start_rig(tmp_path, env, *args)
+    code = run.wait(timeout)
+    assert code == 0, f"run_rig.sh {' '.join(map(str, args))} exited {code}:\n{run.stderr}"
+    return run
+
+
+def offline(tmp_path, scenario, *args):
+    """The same scenario from `rigctl simulate`: (samples, metrics)."""
+    csv = tmp_path / f"offline_{scenario}.csv"
+    out = subprocess.run(["rigctl", "simulate", "--scenario", scenario, *map(str, args),
+                          "--csv", str(csv), "--json"], capture_output=True, text=True, check=True)
+    return np.genfromtxt(csv, delimiter=",", names=True), json.loads(out.stdout)
+
+
+def interrupt(process, sig=signal.SIGINT):
+    process.send_signal(sig)
