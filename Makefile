@@ -3,7 +3,7 @@ SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 WS := ros2_ws
-PACKAGES := rig_core rig_ros rig_sim_node smc_controller_node actuator_node
+PACKAGES := rig_core rig_ros rig_bag rig_sim_node smc_controller_node actuator_node
 PACKAGE_FILES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' \
                    \( -name '*.py' -o -name '*.yaml' -o -name '*.xml' -o -name '*.cfg' \
                       -o -path '*/resource/*' \))
@@ -33,7 +33,12 @@ $(VENV)/bin/ros2: scripts/ros2_fallback.py $(VENV)/.installed
 	    "$(CURDIR)/$(VENV)/bin/python" "$(CURDIR)/scripts/ros2_fallback.py" > $@ && chmod +x $@; \
 	fi
 
-$(WS)/install/.built: $(VENV)/.installed $(VENV)/bin/ros2 $(PACKAGE_FILES)
+# rig_bag's verbs under one command (the workspace environment comes from scripts/env.sh).
+$(VENV)/bin/rig_bag: $(VENV)/.installed
+	printf '#!/bin/sh\nexec "%s" "$$@"\n' "$(CURDIR)/$(WS)/install/rig_bag/lib/rig_bag/rig_bag" > $@
+	chmod +x $@
+
+$(WS)/install/.built: $(VENV)/.installed $(VENV)/bin/ros2 $(VENV)/bin/rig_bag $(PACKAGE_FILES)
 	source $(VENV)/bin/activate && cd $(WS) && \
 	  colcon build --event-handlers console_cohesion- summary+ 2>&1 | tail -n 5
 	@# A package.xml that fails to parse makes colcon build a plain Python package
@@ -43,9 +48,14 @@ $(WS)/install/.built: $(VENV)/.installed $(VENV)/bin/ros2 $(PACKAGE_FILES)
 	   END {exit bad}'
 	touch $@
 
-# The node graph in lockstep on fig9 (200 s simulated); prints the run's metrics.
+# The node graph in lockstep on fig9 (200 s simulated), recorded into bags/demo/ (not
+# committed); the paper-style figure and the metrics come from the bag.
 demo: setup
-	scripts/run_rig.sh --scenario fig9
+	rm -rf bags/demo
+	scripts/run_rig.sh --scenario fig9 --bag bags/demo
+	$(ENV) rigctl plot bags/demo --out bags/demo/report.png
+	@echo "== metrics of the recorded run (rigctl metrics bags/demo)"
+	@$(ENV) rigctl metrics bags/demo
 
 test: setup
 	$(ENV) python -m pytest
@@ -58,6 +68,7 @@ reproduce: setup
 bench: setup
 	$(ENV) python bench/offline.py
 	$(ENV) python bench/graph.py
+	$(ENV) python bench/record.py
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log

@@ -1,4 +1,4 @@
-# Source me (bash): the project's venv, the built workspace, and rigctl on PATH.
+# Source me (bash): the project's venv, the built workspace, rigctl and rig_bag on PATH.
 #   source scripts/env.sh
 # `make setup` must have run first.
 _rig_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -14,6 +14,12 @@ set +u
 # shellcheck disable=SC1091
 source "$_rig_root/ros2_ws/install/setup.bash"
 [ "$_rig_nounset" = on ] && set -u
+# The ROS wheels install message definitions (share/<pkg>/msg) and their ament index
+# into the venv: make it a prefix too, after the workspace.
+case ":${AMENT_PREFIX_PATH:-}:" in
+  *":$VIRTUAL_ENV:"*) ;;
+  *) export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$VIRTUAL_ENV" ;;
+esac
 # The ROS wheels re-execute every Python once to set LD_LIBRARY_PATH; export the
 # final value once so that each node and tool starts only once.
 if [ -z "${_ROS_WHEELS_BOOTSTRAP_COMPLETE:-}" ]; then

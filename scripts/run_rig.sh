@@ -21,8 +21,9 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
   --rt-priority N   realtime: run the converter, simulator and controller with
                     SCHED_FIFO priorities N+2, N+1, N (default 50; 0 = normal
                     scheduling). Needs root or CAP_SYS_NICE, else normal with a notice
-  --bag DIR, --plant daq   not available yet (recording and the DAQ bridge are their
-                    own issues)
+  --bag DIR         record every /rig topic, /clock and the controller's internals into
+                    a rosbag2 (MCAP) bag DIR, described by its scenario and parameters
+  --plant daq       not available yet (the DAQ bridge is its own issue)
 
 Lockstep ends after the simulated duration; realtime after the wall time or Ctrl-C.
 Discovery is localhost-only and the domain id is this run's own unless
@@ -39,18 +40,24 @@ order=()
 trap 'interrupted=1' INT TERM
 trap 'stop' EXIT
 alive() { kill -0 "${pid[$1]}" 2>/dev/null; }
-stop() {  # SIGINT each process group still running, then SIGKILL what ignores it
-  local name t
-  for name in "${order[@]}"; do alive "$name" && kill -INT -- "-${pid[$name]}" 2>/dev/null; done
-  for t in $(seq 50); do
-    local any=0
-    for name in "${order[@]}"; do alive "$name" && any=1; done
+stop_group() {  # SIGINT the named processes' groups, then SIGKILL what ignores it
+  local name t any
+  for name in "$@"; do alive "$name" && kill -INT -- "-${pid[$name]}" 2>/dev/null; done
+  for t in $(seq 150); do
+    any=0
+    for name in "$@"; do alive "$name" && any=1; done
     [ $any = 0 ] && return
     sleep 0.1
   done
-  for name in "${order[@]}"; do
+  for name in "$@"; do
     alive "$name" && { echo "run_rig.sh: $name ignored SIGINT; killing it" >&2; kill -KILL -- "-${pid[$name]}" 2>/dev/null; }
   done
+}
+stop() {  # every node, then the recorder: it must outlive every writer it records
+  local nodes=() name
+  for name in "${order[@]}"; do [ "$name" != recorder ] && nodes+=("$name"); done
+  stop_group "${nodes[@]}"
+  [ -n "${pid[recorder]:-}" ] && stop_group recorder
 }
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -76,7 +83,6 @@ while [ $# -gt 0 ]; do
     *) usage >&2; die "unknown option $1" ;;
   esac
 done
-[ -z "$bag" ] || die "--bag: recording arrives with its own issue (rig_bag); not available yet"
 case "$plant" in
   sim) ;;
   daq) die "--plant daq: the DAQ bridge arrives with its own issue; not available yet" ;;
@@ -129,12 +135,34 @@ start() {  # start NAME PACKAGE EXECUTABLE [ros args...], in its own process gro
   pid[$name]=$!
   order+=("$name")
 }
-readers=2  # every published rig topic has its consumer and rig_monitor
+# Readers each topic must have before its publisher starts: its consumer in the loop,
+# rig_monitor, the recorder; /clock also feeds the sim time of three nodes.
+observers=1
+if [ -n "$bag" ]; then
+  observers=2
+  [ -e "$bag" ] && die "--bag $bag: already exists"
+  mkdir -p "$(dirname "$bag")" || die "--bag $bag: cannot create its folder"
+  revision=$(git -C "$root" describe --always --dirty 2>/dev/null || echo unknown)
+  topics=(/rig/encoders /rig/bit_load /rig/torque_command /rig/motor_torque
+          /rig/controller_state)
+  record_args=(-o "$bag" --custom "scenario=$scenario" --custom "time_mode=$mode"
+               --custom "revision=$revision" --custom-file "parameters=$run_dir/params.yaml")
+  # lockstep: log times are sim time, so that a replay runs at the rig's own pace
+  [ "$mode" = lockstep ] && { topics+=(/clock); record_args+=(--use-sim-time); }
+  record_args+=(--topics "${topics[@]}")
+  [ $interrupted = 0 ] || exit 130
+  setsid ros2 run rig_bag record "${record_args[@]}" >"$run_dir/recorder.log" 2>&1 </dev/null &
+  pid[recorder]=$!
+  order+=(recorder)
+fi
+readers="/rig/encoders=$((1 + observers)),/rig/torque_command=$((1 + observers))"
+readers+=",/rig/motor_torque=$((1 + observers)),/rig/bit_load=$((observers - 1))"
+readers+=",/rig/controller_state=$((observers - 1)),/clock=$((3 + observers - 1))"
 start rig_monitor rig_ros rig_monitor -p "scenario:=$scenario" \
   -p "metrics_path:=$run_dir/metrics.json" -p "samples_path:=$run_dir/samples.csv"
-start actuator_node actuator_node actuator_node -p "expected_subscribers:=$readers"
-start smc_controller_node smc_controller_node smc_controller_node -p "expected_subscribers:=$readers"
-start rig_sim_node rig_sim_node rig_sim_node -p "expected_subscribers:=$readers" \
+start actuator_node actuator_node actuator_node -p "expected_readers:=$readers"
+start smc_controller_node smc_controller_node smc_controller_node -p "expected_readers:=$readers"
+start rig_sim_node rig_sim_node rig_sim_node -p "expected_readers:=$readers" \
   -p "report_path:=$run_dir/realtime.json"
 echo "run_rig.sh: $scenario, $mode, ROS_DOMAIN_ID=$ROS_DOMAIN_ID; logs in $run_dir" >&2
 

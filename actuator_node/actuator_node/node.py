@@ -18,7 +18,7 @@ from rig_core.actuator import saturate
 from rig_ros import contract, parameters
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import wait_for_readers
+from rig_ros.node_main import wait_for_all_readers
 
 PACKAGE = "actuator_node"
 
@@ -64,7 +64,7 @@ class ActuatorNode(Node):
     def run(self):
         # Take commands only once our torque has its readers: the chain is then ready
         # downstream when the controller sees us (and the simulator the controller).
-        if not wait_for_readers(self, self.motor_pub, self.settings["expected_subscribers"]):
+        if not wait_for_all_readers(self, [self.motor_pub], self.settings["expected_readers"]):
             return 0
         self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, self.qos)
         while self.inbox.ok():

@@ -4,4 +4,5 @@
 actuator_node:
   ros__parameters:
     time_mode: lockstep        # lockstep: delay by stamps (samples); realtime: by the ROS clock
-    expected_subscribers: 1    # readers of /rig/motor_torque to wait for before publishing
+    expected_readers: "/rig/motor_torque=1"  # TOPIC=N,...: readers each published topic needs before
+                               # this node publishes on it (run_rig.sh counts its observers)

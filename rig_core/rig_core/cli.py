@@ -4,6 +4,7 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -41,8 +42,8 @@ def _print_summary(m):
             ("VRF", "-" if m["vrf_percent"] is None else f"{m['vrf_percent']:.2f} %"),
             ("final bit speed", f"{m['final_bit_velocity_rad_s']:.4f} rad/s"),
             ("final motor torque", f"{m['final_motor_torque_nm']:.3f} N m"),
-            ("wall time", f"{m['wall_s'] * 1e3:.1f} ms (real-time factor "
-                          f"{m['real_time_factor']:.1f})")]
+            ("wall time", "-" if not m.get("real_time_factor") else
+             f"{m['wall_s'] * 1e3:.1f} ms (real-time factor {m['real_time_factor']:.1f})")]
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"{key:<{width}}  {value}")
@@ -124,6 +125,55 @@ def cmd_summary(args):
     return 0
 
 
+def _recorded_run(path, window=None):
+    """(scenario, params, samples) of a recorded run, from the bag's description."""
+    import numpy as np
+    from .bag import rig_samples, run_description
+    from .scenarios import Scenario
+    run, samples = run_description(path), rig_samples(path)
+    params = (rig_params.from_text(run["parameters"], f"{path}: parameters")
+              if run.get("parameters") else rig_params.load())
+    if run.get("scenario"):
+        scenario = rig_scenarios.get(run["scenario"])
+    else:
+        scenario = Scenario(name=str(path), title=str(path),
+                            window_s=(0.0, float(samples["time_s"][-1])), settings={}, paper={},
+                            reference={})
+    if window:
+        scenario = Scenario(**{**scenario.__dict__, "window_s": tuple(window)})
+    # a sample whose applied torque is missing held the previous one
+    torque = samples["motor_torque_nm"]
+    for i in np.flatnonzero(np.isnan(torque)):
+        torque[i] = torque[i - 1] if i else params.controller.open_loop_torque_nm
+    return scenario, params, samples, run
+
+
+def cmd_metrics(args):
+    from .simulate import scenario_metrics
+    scenario, params, samples, run = _recorded_run(args.bag, args.window)
+    m = scenario_metrics(scenario, params, samples["time_s"], samples["omega_b_rad_s"],
+                         samples["motor_torque_nm"], wall_s=0.0)
+    m.update({"bag": str(args.bag), "samples": int(len(samples["time_s"])),
+              "revision": run.get("revision"), "time_mode": run.get("time_mode")})
+    if args.json:
+        print(json.dumps(json_safe(m)))
+    else:
+        _print_summary(m)
+    return 0
+
+
+def cmd_plot(args):
+    from .plots import paper_figure
+    from .simulate import COLUMNS, Trajectory
+    scenario, params, samples, run = _recorded_run(args.bag)
+    trajectory = Trajectory(**{name: samples[name] for name in COLUMNS})
+    title = (f"{scenario.title}\nrecorded in {Path(args.bag).name} "
+             f"({run.get('time_mode', '?')}, revision {run.get('revision', '?')})")
+    paper_figure([("recorded run", trajectory)], args.out, title, params)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def cmd_scenarios(args):
     for name, scenario in rig_scenarios.all_scenarios().items():
         print(f"{name:<10} window [{scenario.window_s[0]:g}, {scenario.window_s[1]:g}] s  "
@@ -166,6 +216,18 @@ def build_parser():
                    help="write them as a ROS 2 params file (for the nodes) instead")
     p.set_defaults(func=cmd_params)
 
+    p = sub.add_parser("metrics", help="the run metrics of a recorded bag")
+    p.add_argument("bag", help="rosbag2 directory or .mcap file")
+    p.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"),
+                   help="metric window, s (default: the bag's scenario's)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_metrics)
+
+    p = sub.add_parser("plot", help="the paper-style figure of a recorded bag")
+    p.add_argument("bag", help="rosbag2 directory or .mcap file")
+    p.add_argument("--out", required=True, metavar="FILE.png")
+    p.set_defaults(func=cmd_plot)
+
     p = sub.add_parser("summary", help="print metrics JSON files (merged) as a table")
     p.add_argument("files", nargs="+", metavar="FILE.json")
     p.add_argument("--json", action="store_true", help="print the merged JSON instead")
@@ -177,10 +239,14 @@ def build_parser():
 
 
 def main(argv=None):
+    from .bag import BagError
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (rig_params.ParameterError, ValueError) as exc:
+    except BagError as exc:
+        print(f"rigctl: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except (rig_params.ParameterError, ValueError, OSError) as exc:
         print(f"rigctl: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
 

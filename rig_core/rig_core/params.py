@@ -336,6 +336,18 @@ def ros_parameter_file(params, node_settings=None):
     return yaml.safe_dump(tree, sort_keys=False)
 
 
+def from_text(text, origin="parameter text"):
+    """Every parameter from a YAML text holding them all (nested, dotted or a ROS 2
+    params file, as run_rig.sh embeds in a bag); validated."""
+    try:
+        tree = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{origin}: not valid YAML ({exc})") from None
+    flat = default_flat()
+    _apply(flat, _overrides_from_tree(tree, origin), origin)
+    return from_flat(flat)
+
+
 def read_yaml_overrides(path):
     """Overrides from a YAML file: nested sections, or a ROS 2 parameter file
     (``node_or_/**: {ros__parameters: {...}}``), whose groups are merged in order."""
@@ -346,10 +358,14 @@ def read_yaml_overrides(path):
         raise ParameterError(f"{path}: cannot read parameter file ({exc.strerror})") from None
     except yaml.YAMLError as exc:
         raise ParameterError(f"{path}: not valid YAML ({exc})") from None
+    return _overrides_from_tree(tree, path)
+
+
+def _overrides_from_tree(tree, origin):
     if tree is None:
         return {}
     if not isinstance(tree, dict):
-        raise ParameterError(f"{path}: expected a mapping of parameter sections")
+        raise ParameterError(f"{origin}: expected a mapping of parameter sections")
     ros_groups = [v["ros__parameters"] for v in tree.values()
                   if isinstance(v, dict) and "ros__parameters" in v]
     if ros_groups:

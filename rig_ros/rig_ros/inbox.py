@@ -40,6 +40,7 @@ class Inbox:
         self._group = _InboxGroup()
         self._subscriptions = []
         self._wait_set = None
+        self._stopping = False
         self.adopt()  # before the executor starts, so that it never takes from them
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(node)
@@ -57,10 +58,11 @@ class Inbox:
         (waiting on them woke the service thread at every publish)."""
         return self._node.create_publisher(msg_type, topic, qos, callback_group=self._group)
 
-    def subscribe(self, msg_type, topic, handler, qos):
-        """Create a subscription whose messages go to handler(msg), in order."""
+    def subscribe(self, msg_type, topic, handler, qos, raw=False):
+        """Create a subscription whose messages go to handler(msg), in order
+        (serialized bytes with raw=True)."""
         subscription = self._node.create_subscription(msg_type, topic, handler, qos,
-                                                      callback_group=self._group)
+                                                      callback_group=self._group, raw=raw)
         self.adopt()
         return subscription
 
@@ -77,15 +79,32 @@ class Inbox:
         for waitable in self._node.waitables:
             waitable.callback_group = self._group
 
+    def tap(self, topic, hook):
+        """Call hook(msg) before the handler of every message on ``topic`` (e.g. to
+        know that sim time has started)."""
+        for i, (subscription, handler) in enumerate(self._subscriptions):
+            if subscription.topic_name == topic:
+                def tapped(msg, handler=handler):
+                    hook(msg)
+                    handler(msg)
+                self._subscriptions[i] = (subscription, tapped)
+
     def ok(self):
-        return self._node.context.ok()
+        """False once the node should stop: a stop was requested, or rclpy shut down."""
+        return not self._stopping and self._node.context.ok()
+
+    def request_stop(self, *_):
+        """Make ok() false (as a signal handler: SIGINT/SIGTERM)."""
+        self._stopping = True
 
     def drain(self):
         """Hand every queued message to its handler, in order; returns how many."""
         count = 0
         for subscription, handler in self._subscriptions:
+            take = subscription.handle.take_message
+            msg_type, raw = subscription.msg_type, subscription.raw
             while True:
-                taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+                taken = take(msg_type, raw)
                 if taken is None:
                     break
                 handler(taken[0])
@@ -94,6 +113,9 @@ class Inbox:
 
     def wait(self, timeout_s):
         """Block until a subscription has data, or for timeout_s at most."""
+        if not self._subscriptions:  # (rcl refuses to wait on an empty wait set)
+            time.sleep(max(0.0, min(timeout_s, WAIT_SLICE_S)))
+            return
         if self._wait_set is None:
             self._wait_set = _rclpy.WaitSet(len(self._subscriptions), 0, 0, 0, 0, 0,
                                             self._node.context.handle)

@@ -1,12 +1,14 @@
 """The parts every rig node shares: main(), and waiting for its readers."""
 
 import gc
+import signal
 import sys
 import time
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.signals import SignalHandlerOptions
 
 from rig_core.params import ParameterError
 
@@ -14,30 +16,35 @@ from rig_core.params import ParameterError
 PATIENCE_S = 5.0
 DISCOVERY_POLL_S = 0.01
 EXIT_BAD_PARAMETER = 2
-RCLError = _rclpy.RCLError
+# Wall seconds a stopping node waits for its readers' acknowledgements.
+ACK_TIMEOUT_S = 10.0
 
 
 def main(node_class, name):
-    """Initialise rclpy, build the node (a bad parameter exits 2 naming it), run it."""
-    rclpy.init(args=sys.argv)
+    """Initialise rclpy, build the node (a bad parameter exits 2 naming it), run it.
+
+    SIGINT and SIGTERM end the run, not the process: the node stops its loop, waits
+    until its readers have acknowledged what it published (a writer's unacknowledged
+    messages die with it), and only then shuts down.
+    """
+    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = node_class()
     except ParameterError as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_BAD_PARAMETER
+    signal.signal(signal.SIGINT, node.inbox.request_stop)
+    signal.signal(signal.SIGTERM, node.inbox.request_stop)
     # Keep the garbage collector's full passes (milliseconds with numpy, numba and
     # rclpy loaded) out of the loop: what exists now is never collected.
     gc.freeze()
     code = 0
     try:
         code = node.run() or 0
+        flush(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RCLError:
-        if node.context.ok():
-            raise
-        # shut down (SIGINT/SIGTERM) while publishing or waiting: a clean stop
     finally:
         node.inbox.close()
         node.destroy_node()
@@ -45,17 +52,43 @@ def main(node_class, name):
     return code
 
 
+def flush(node):
+    """Wait until every reader has acknowledged every message of every publisher."""
+    for publisher in node.publishers:
+        if not publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+            node.get_logger().warning(f"{publisher.topic_name}: not every reader acknowledged "
+                                      f"every message within {ACK_TIMEOUT_S} s")
+
+
 def _wait_for(node, count, current, what):
+    ok = node.inbox.ok if hasattr(node, "inbox") else node.context.ok
     started = time.monotonic()
     said = False
     while current() < count:
-        if not node.context.ok():
+        if not ok():
             return False
         if not said and time.monotonic() - started > PATIENCE_S:
             node.get_logger().info(f"waiting for {count} {what} ({current()} so far)")
             said = True
         time.sleep(DISCOVERY_POLL_S)
     return True
+
+
+def expected_readers(setting):
+    """"/a=2,/b=1" -> {"/a": 2, "/b": 1} (the expected_readers setting)."""
+    readers = {}
+    for item in filter(None, (part.strip() for part in setting.split(","))):
+        topic, sep, count = item.partition("=")
+        if not sep or not count.strip().isdigit():
+            raise ParameterError(f"expected_readers = {setting!r}: expected TOPIC=N,TOPIC=N")
+        readers[topic.strip()] = int(count)
+    return readers
+
+
+def wait_for_all_readers(node, publishers, setting):
+    """wait_for_readers for each publisher, as many as the expected_readers setting says."""
+    readers = expected_readers(setting)
+    return all(wait_for_readers(node, p, readers.get(p.topic_name, 0)) for p in publishers)
 
 
 def wait_for_readers(node, publisher, count):

@@ -4,7 +4,8 @@ rig_sim_node:
   ros__parameters:
     time_mode: lockstep        # lockstep: this node owns time (publishes /clock, waits for
                                # each sample's torque); realtime: wall-clock timer, torque held
-    expected_subscribers: 1    # readers of /rig/encoders to wait for before the first sample
+    expected_readers: "/rig/encoders=1"  # TOPIC=N,...: readers each published topic needs before
+                               # this node publishes on it (run_rig.sh counts its observers)
     patience_s: 2.0            # lockstep: wall s without a sample's torque before saying so
     max_lead_samples: 50       # lockstep: how far (samples) we may run ahead of the controller
     report_path: ""            # realtime: write timing statistics (JSON) to this file

@@ -13,7 +13,6 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -22,11 +21,9 @@ from rig_core.plant import plant_step, rest_state, torque_on_bit
 from rig_ros import contract, parameters
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import wait_for_readers, wait_for_writers
+from rig_ros.node_main import wait_for_all_readers, wait_for_writers
 
 PACKAGE = "rig_sim_node"
-# Wall seconds to wait at the end for readers to acknowledge every sample.
-ACK_TIMEOUT_S = 30.0
 
 
 class RigSimNode(Node):
@@ -80,17 +77,15 @@ class RigSimNode(Node):
         # The controller reads samples only once the converter and the monitor read its
         # commands, and the converter reads commands only once we read its torque: the
         # readers of our samples mean that the whole chain is connected.
-        if not (wait_for_readers(self, self.encoders_pub, self.settings["expected_subscribers"])
+        publishers = [self.encoders_pub, self.bit_load_pub]
+        if self.settings["time_mode"] == "lockstep":
+            publishers.append(self.clock_pub)
+        if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"])
                 and wait_for_writers(self, self.torque_sub, 1)):
             return 0
-        code = self.run_lockstep() if self.settings["time_mode"] == "lockstep" else self.run_realtime()
-        # A writer's unacknowledged messages die with it: let slower readers (the monitor,
-        # a recorder) have every sample before this process ends.
-        for publisher in (self.encoders_pub, self.bit_load_pub, self.clock_pub):
-            if not publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
-                self.get_logger().warning(f"{publisher.topic_name}: not every reader acknowledged "
-                                          f"every sample within {ACK_TIMEOUT_S} s")
-        return code
+        if self.settings["time_mode"] == "lockstep":
+            return self.run_lockstep()
+        return self.run_realtime()
 
     def run_lockstep(self):
         n = self.params.n_samples

@@ -5,4 +5,5 @@ smc_controller_node:
   ros__parameters:
     time_mode: lockstep        # lockstep: samples are indexed by stamp (t = k h from 0);
                                # realtime: from the first sample received
-    expected_subscribers: 1    # readers of /rig/torque_command to wait for before publishing
+    expected_readers: "/rig/torque_command=1"  # TOPIC=N,...: readers each published topic needs before
+                               # this node publishes on it (run_rig.sh counts its observers)

@@ -20,7 +20,7 @@ from rig_core.simulate import controller_on_at, switch_samples
 from rig_ros import contract, parameters
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import wait_for_readers
+from rig_ros.node_main import wait_for_all_readers
 
 PACKAGE = "smc_controller_node"
 
@@ -82,7 +82,8 @@ class SmcControllerNode(Node):
 
     def run(self):
         # Take samples only once our commands have their readers (see actuator_node).
-        if not wait_for_readers(self, self.command_pub, self.settings["expected_subscribers"]):
+        if not wait_for_all_readers(self, [self.command_pub, self.state_pub],
+                                    self.settings["expected_readers"]):
             return 0
         self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, self.qos)
         while self.inbox.ok():

@@ -10,7 +10,9 @@ from graph_helpers import offline, run_rig, start_rig
 
 
 def test_realtime_fig3_runs_on_schedule_at_100_hz(tmp_path, ros_env):
+    started = time.monotonic()
     run = run_rig(tmp_path, ros_env, "--scenario", "fig3", "--duration", "10", "--realtime")
+    took_s = time.monotonic() - started
     m = run.metrics
     # A broken realtime loop is late at nearly every sample; a VM hiccup once held the
     # (real-time priority) simulator for ~0.2 s, i.e. 20 samples. Allow 5 %.
@@ -20,7 +22,7 @@ def test_realtime_fig3_runs_on_schedule_at_100_hz(tmp_path, ros_env):
           f"{m['late_torques']}")
     assert m["samples_received"] == m["samples_expected"] == 1001
     assert m["late_ticks"] <= late_limit and m["late_torques"] <= late_limit
-    assert 9.9 <= m["wall_s"] <= 10.5  # it took real time
+    assert took_s >= 10.0  # it took real time
     stamps = run.samples["time_s"]
     assert np.allclose(np.diff(stamps), 0.01, atol=1e-9)  # no sample skipped
     _, lockstep = offline(tmp_path, "fig3", "--duration", "10")

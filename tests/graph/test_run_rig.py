@@ -17,7 +17,7 @@ def run(args, env, timeout=120):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--bag", "x"], ["--bag", "not available yet"]),
+    (["--bag", "/"], ["--bag /: already exists"]),
     (["--plant", "daq"], ["--plant daq", "not available yet"]),
     (["--plant", "real"], ["--plant must be sim or daq"]),
     (["--frobnicate"], ["unknown option --frobnicate"]),

@@ -1,0 +1,201 @@
+"""ros2 run rig_bag record: record topics into a rosbag2-compatible MCAP bag.
+
+Raw (CDR) subscriptions, written as received: nothing is decoded or re-encoded.
+Topics are found by discovery (polled) and subscribed with rosbag2's QoS rule.
+log_time is the receive time (ROS time: /clock with --use-sim-time, and then
+nothing is written before the first /clock), publish_time the header stamp of
+messages that have one. SIGINT or SIGTERM closes the bag completely.
+"""
+
+import argparse
+import importlib
+import signal
+import struct
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.parameter import Parameter
+
+from rig_core.bag import BagError, BagWriter, TopicInfo
+from rig_ros.inbox import Inbox
+
+from . import qos as bag_qos
+from .msgdefs import complete_definition
+
+DISCOVERY_PERIOD_S = 0.1
+# CDR: a 4-byte encapsulation header, then a leading std_msgs/Header's stamp.
+STAMP = struct.Struct("<iI")
+
+
+def split_ros_args(argv):
+    """(our arguments, [program, --ros-args ...]): what follows --ros-args is ROS's.
+
+    (rclpy's remove_ros_args would also take our --remap OLD:=NEW values for ROS's
+    old-style remap rules.)"""
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        return argv[1:i], [argv[0]] + argv[i:]
+    return argv[1:], [argv[0]]
+
+
+def message_class(type_name):
+    package, namespace, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{namespace}"), name)
+
+
+def has_header(msg_class):
+    fields = msg_class.get_fields_and_field_types()
+    return bool(fields) and next(iter(fields.values())) == "std_msgs/Header"
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(prog="ros2 run rig_bag record", description=__doc__)
+    parser.add_argument("-o", "--output", required=True, metavar="DIR",
+                        help="bag directory to create (must not exist or be empty)")
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--topics", nargs="+", metavar="T", help="topics to record")
+    which.add_argument("--all", action="store_true", help="every topic discovered")
+    parser.add_argument("--use-sim-time", action="store_true",
+                        help="log times from /clock; nothing is written before the first /clock")
+    parser.add_argument("--max-duration", type=float, metavar="S",
+                        help="split into a new file after S seconds (of log time) per file")
+    parser.add_argument("--max-size", type=int, metavar="BYTES",
+                        help="split into a new file once a file reaches BYTES")
+    parser.add_argument("--compression", choices=("zstd", "none"), default="zstd",
+                        help="MCAP chunk compression (default zstd)")
+    parser.add_argument("--custom", action="append", default=[], metavar="KEY=VALUE",
+                        help="an entry of custom_data (and the 'rig' MCAP metadata record)")
+    parser.add_argument("--custom-file", action="append", default=[], metavar="KEY=PATH",
+                        help="an entry of custom_data holding a file's text")
+    args = parser.parse_args(argv)
+    custom = {}
+    for item in args.custom:
+        key, sep, value = item.partition("=")
+        if not sep:
+            parser.error(f"--custom {item!r}: expected KEY=VALUE")
+        custom[key] = value
+    for item in args.custom_file:
+        key, sep, path = item.partition("=")
+        if not sep:
+            parser.error(f"--custom-file {item!r}: expected KEY=PATH")
+        try:
+            with open(path) as f:
+                custom[key] = f.read()
+        except OSError as exc:
+            parser.error(f"--custom-file {item!r}: {exc.strerror}")
+    args.custom_data = custom
+    return args
+
+
+class Recorder(Node):
+    def __init__(self, args):
+        overrides = [Parameter("use_sim_time", Parameter.Type.BOOL, True)] if args.use_sim_time \
+            else []
+        super().__init__("rig_bag_recorder", parameter_overrides=overrides)
+        self.args = args
+        self.writer = BagWriter(
+            args.output, compression=args.compression,
+            split_duration_ns=int(args.max_duration * 1e9) if args.max_duration else None,
+            split_size_bytes=args.max_size, custom_data=args.custom_data)
+        self.inbox = Inbox(self)  # after use_sim_time: it takes over /clock too
+        self.clock_started = not args.use_sim_time
+        if args.use_sim_time:
+            self.inbox.tap("/clock", self.on_clock)
+        self.recorded = {}        # topic -> has a header
+        self.before_clock = 0
+        self.next_discovery = 0.0
+        self.stopping = False
+
+    def wanted(self, topic):
+        return self.args.all or topic in self.args.topics
+
+    def discover(self):
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.recorded or not self.wanted(topic):
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            type_name = types[0]
+            try:
+                msg_class = message_class(type_name)
+                definition = complete_definition(type_name)
+            except (ImportError, AttributeError, OSError, ValueError) as exc:
+                self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}",
+                                        once=True)
+                continue
+            offered = [p.qos_profile for p in publishers]
+            self.writer.add_topic(TopicInfo(
+                name=topic, type=type_name,
+                offered_qos_profiles=[bag_qos.to_dict(q) for q in offered],
+                type_description_hash=bag_qos.type_hash_string(publishers[0].topic_type_hash),
+                definition=definition))
+            self.recorded[topic] = has_header(msg_class)
+            self.inbox.subscribe(msg_class, topic, lambda data, t=topic: self.record(t, data),
+                                 bag_qos.subscription_for(offered), raw=True)
+            self.get_logger().info(f"recording {topic} ({type_name})")
+
+    def on_clock(self, _):
+        self.clock_started = True
+
+    def record(self, topic, data):
+        if not self.clock_started:
+            self.before_clock += 1  # no /clock yet: no time to log it at
+            return
+        # ROS time is the system clock unless sim time (time_ns costs 20x less)
+        now = self.get_clock().now().nanoseconds if self.args.use_sim_time else time.time_ns()
+        publish_time = now
+        if self.recorded[topic] and len(data) >= 12:
+            sec, nanosec = STAMP.unpack_from(data, 4)
+            publish_time = sec * 1_000_000_000 + nanosec
+        self.writer.write(topic, data, now, publish_time)
+
+    def run(self):
+        while self.inbox.ok() and not self.stopping:
+            if time.monotonic() >= self.next_discovery:
+                self.next_discovery = time.monotonic() + DISCOVERY_PERIOD_S
+                self.discover()
+            self.inbox.spin_once(DISCOVERY_PERIOD_S)
+        while self.inbox.drain():  # everything that arrived before the signal
+            pass
+
+    def stop(self, *_):
+        self.stopping = True
+
+    def close(self):
+        self.writer.close()
+        counts = {t.name: t.message_count for t in self.writer.topics.values()}
+        self.get_logger().info(f"closed {self.args.output}: {counts}"
+                               + (f"; {self.before_clock} before the first /clock"
+                                  if self.before_clock else ""))
+
+
+def main(argv=None):
+    ours, ros = split_ros_args(sys.argv if argv is None else argv)
+    args = parse_args(ours)
+    # Our own SIGINT/SIGTERM handling: stop taking, drain what came, close the bag,
+    # and only then shut the context down.
+    rclpy.init(args=ros, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        recorder = Recorder(args)
+    except BagError as exc:
+        print(f"record: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    signal.signal(signal.SIGINT, recorder.stop)
+    signal.signal(signal.SIGTERM, recorder.stop)
+    try:
+        recorder.run()
+    finally:
+        recorder.close()
+        recorder.inbox.close()
+        recorder.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
