@@ -19,7 +19,7 @@ from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
 from rig_core.bag import BagError, iter_raw, topic_table
-from rig_ros.node_main import wait_for_readers
+from rig_ros.node_main import shutdown, wait_for_readers
 
 from . import qos as bag_qos
 from .record import message_class, split_ros_args
@@ -135,7 +135,7 @@ def main(argv=None):
         return 0
     finally:
         player.destroy_node()
-        rclpy.try_shutdown()
+        shutdown()
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ from rclpy.parameter import Parameter
 
 from rig_core.bag import BagError, BagWriter, TopicInfo
 from rig_ros.inbox import Inbox
+from rig_ros.node_main import shutdown
 
 from . import qos as bag_qos
 from .msgdefs import complete_definition
@@ -193,7 +194,7 @@ def main(argv=None):
         recorder.close()
         recorder.inbox.close()
         recorder.destroy_node()
-        rclpy.try_shutdown()
+        shutdown()
     return 0
 
 

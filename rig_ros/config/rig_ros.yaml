@@ -7,4 +7,4 @@ rig_monitor:
     scenario: fig3             # where the metric window and the VRF reference come from
     metrics_path: ""           # write the metrics (JSON) here; also printed on stdout
     samples_path: ""           # write every sample (CSV) here
-    grace_s: 1.0               # realtime: wait this long past the last sample's torque
+    grace_s: 1.0               # realtime: end this long (+ the converter delay) after the last sample

@@ -80,10 +80,10 @@ class RigMonitor(Node):
     def run(self):
         if self.settings["time_mode"] == "lockstep":
             self.inbox.spin_until(self.complete)
-        else:  # until shut down, or the last sample and its torque (or a grace period)
+        else:  # until shut down, every sample and torque, or a grace period of silence
             grace_s = self.settings["grace_s"] + self.params.actuator.delay_s
             self.inbox.spin_until(lambda: self.complete() or (
-                self.counts["encoders"] >= self.n and time.monotonic() - self.last > grace_s))
+                self.last is not None and time.monotonic() - self.last > grace_s))
         self.finish()
         return 0
 

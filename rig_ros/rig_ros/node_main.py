@@ -17,7 +17,7 @@ PATIENCE_S = 5.0
 DISCOVERY_POLL_S = 0.01
 EXIT_BAD_PARAMETER = 2
 # Wall seconds a stopping node waits for its readers' acknowledgements.
-ACK_TIMEOUT_S = 10.0
+ACK_TIMEOUT_S = 5.0
 
 
 def main(node_class, name):
@@ -48,8 +48,17 @@ def main(node_class, name):
     finally:
         node.inbox.close()
         node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown()
     return code
+
+
+def shutdown():
+    """Shut rclpy down and destroy the context now: that deletes the middleware's
+    participant, which tells the others at once that our readers are gone (else they
+    wait for them until the participant's lease runs out)."""
+    context = rclpy.get_default_context()
+    rclpy.try_shutdown()
+    context.destroy()
 
 
 def flush(node):

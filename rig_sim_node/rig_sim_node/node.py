@@ -35,6 +35,7 @@ class RigSimNode(Node):
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
         self.plant, self.bit = self.params.plant_model(), self.params.bit_model()
+        self.substeps = self.params.substeps
         self.state = rest_state()
         self.step(0.0)  # load the compiled kernels now, not at the first sample
         torque_on_bit(self.state, self.plant, self.bit)
@@ -70,8 +71,8 @@ class RigSimNode(Node):
             stamp_ns, torque_on_bit(self.state, self.plant, self.bit), self.params.bit.W_b))
 
     def step(self, torque_nm):
-        self.state = plant_step(self.state, torque_nm, self.h_s, self.params.substeps,
-                                self.plant, self.bit)
+        self.state = plant_step(self.state, torque_nm, self.h_s, self.substeps, self.plant,
+                                self.bit)
 
     def run(self):
         # The controller reads samples only once the converter and the monitor read its

@@ -215,11 +215,11 @@ def test_splitting_by_duration_keeps_every_message_once(tmp_path, ros_env):
     stamps = []
     for name, entry in zip(files, meta["files"]):
         with open(bag / name, "rb") as f:
-            file_stamps = [m.publish_time for _, _, m in make_reader(f).iter_messages()]
-        assert len(file_stamps) == entry["message_count"] > 0
-        span = (max(file_stamps) - min(file_stamps)) / 1e9
-        assert span < 0.5 + 0.01
-        stamps += file_stamps
+            messages = [m for _, _, m in make_reader(f).iter_messages()]
+        assert len(messages) == entry["message_count"] > 0
+        log_times = [m.log_time for m in messages]  # what the split goes by
+        assert (max(log_times) - min(log_times)) / 1e9 < 0.5
+        stamps += [m.publish_time for m in messages]
     assert sorted(stamps) == [i * 1_000_000 for i in range(count)]
     assert meta["message_count"] == count
 
