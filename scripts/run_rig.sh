@@ -6,7 +6,7 @@ usage() {
   cat <<'EOF'
 usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=value ...]
                           [--duration S] [--realtime] [--bag DIR] [--plant sim|daq]
-                          [--json] [--out DIR] [--timeout S]
+                          [--daq-config FILE] [--dry-run] [--json] [--out DIR] [--timeout S]
 
   --scenario NAME   fig3 (default), fig4a, fig4b, fig8a, fig8b, fig9, table2-a ... table2-f
   --params FILE     YAML parameter file (nested sections or a ROS 2 params file); repeatable
@@ -23,7 +23,13 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
                     scheduling). Needs root or CAP_SYS_NICE, else normal with a notice
   --bag DIR         record every /rig topic, /clock and the controller's internals into
                     a rosbag2 (MCAP) bag DIR, described by its scenario and parameters
-  --plant daq       not available yet (the DAQ bridge is its own issue)
+  --plant sim|daq   sim (default): rig_sim_node and actuator_node; daq: daq_bridge_node
+                    in their place (the real rig through NI-DAQmx, or the core's model as
+                    mock hardware, as its DAQ config says); nothing else changes
+  --daq-config FILE the DAQ bridge's hardware configuration (default: daq_bridge_node's
+                    config/daq.yaml)
+  --dry-run         with --plant daq: open the DAQ channels, print one scaled sample,
+                    write nothing, and exit (no node is started)
 
 Lockstep ends after the simulated duration; realtime after the wall time or Ctrl-C.
 Discovery is localhost-only and the domain id is this run's own unless
@@ -65,6 +71,7 @@ die() { echo "run_rig.sh: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] && [ -n "$2" ] || die "$1 needs a value"; }
 
 scenario=fig3 duration="" mode=lockstep bag="" plant=sim json=0 out_dir="" timeout_s="" rt_priority=50
+daq_config="" dry_run=0
 rigctl_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -75,6 +82,8 @@ while [ $# -gt 0 ]; do
     --realtime) mode=realtime; shift ;;
     --bag) need "$@"; bag=$2; shift 2 ;;
     --plant) need "$@"; plant=$2; shift 2 ;;
+    --daq-config) need "$@"; daq_config=$2; shift 2 ;;
+    --dry-run) dry_run=1; shift ;;
     --json) json=1; shift ;;
     --out) need "$@"; out_dir=$2; shift 2 ;;
     --timeout) need "$@"; timeout_s=$2; shift 2 ;;
@@ -84,10 +93,17 @@ while [ $# -gt 0 ]; do
   esac
 done
 case "$plant" in
-  sim) ;;
-  daq) die "--plant daq: the DAQ bridge arrives with its own issue; not available yet" ;;
+  sim) plant_node=rig_sim_node ;;
+  daq) plant_node=daq_bridge_node ;;
   *) die "--plant must be sim or daq, not '$plant'" ;;
 esac
+if [ "$plant" = sim ] && { [ -n "$daq_config" ] || [ $dry_run = 1 ]; }; then
+  die "--daq-config and --dry-run go with --plant daq"
+fi
+if [ -n "$daq_config" ]; then
+  [ -f "$daq_config" ] || die "--daq-config $daq_config: no such file"
+  daq_config=$(cd "$(dirname "$daq_config")" && pwd)/$(basename "$daq_config")
+fi
 
 # Use the ROS 2 environment already set up (a real ROS 2 with this workspace sourced),
 # else the project's own.
@@ -111,7 +127,7 @@ declare -A priority=()
 if [ "$mode" = realtime ] && [ "$rt_priority" -gt 0 ]; then
   if chrt -f "$rt_priority" true 2>/dev/null; then
     priority=([actuator_node]=$((rt_priority + 2)) [rig_sim_node]=$((rt_priority + 1))
-              [smc_controller_node]=$rt_priority)
+              [daq_bridge_node]=$((rt_priority + 2)) [smc_controller_node]=$rt_priority)
   else
     echo "run_rig.sh: no permission for real-time scheduling (root or CAP_SYS_NICE); running" \
          "the realtime graph at normal priority" >&2
@@ -123,6 +139,14 @@ mkdir -p "$run_dir" || die "cannot create $run_dir"
 # The scenario with every override, validated, as one ROS params file for all nodes.
 ros2 run rig_core rigctl params --scenario "$scenario" "${rigctl_args[@]}" \
   --ros-file "$run_dir/params.yaml" || exit 2
+daq_args=()
+[ -n "$daq_config" ] && daq_args=(-p "daq_config:=$daq_config")
+if [ $dry_run = 1 ]; then
+  dry_args=(--dry-run --params "$run_dir/params.yaml")
+  [ -n "$daq_config" ] && dry_args+=(--daq-config "$daq_config")
+  ros2 run daq_bridge_node daq_bridge_node "${dry_args[@]}"
+  exit $?
+fi
 
 ros_args=(--ros-args --params-file "$run_dir/params.yaml" -p "time_mode:=$mode")
 start() {  # start NAME PACKAGE EXECUTABLE [ros args...], in its own process group
@@ -145,6 +169,7 @@ if [ -n "$bag" ]; then
   revision=$(git -C "$root" describe --always --dirty 2>/dev/null || echo unknown)
   topics=(/rig/encoders /rig/bit_load /rig/torque_command /rig/motor_torque
           /rig/controller_state)
+  [ "$plant" = daq ] && topics+=(/diagnostics)  # the bridge's watchdog and limits
   record_args=(-o "$bag" --custom "scenario=$scenario" --custom "time_mode=$mode"
                --custom "revision=$revision" --custom-file "parameters=$run_dir/params.yaml")
   # lockstep: log times are sim time, so that a replay runs at the rig's own pace
@@ -155,16 +180,26 @@ if [ -n "$bag" ]; then
   pid[recorder]=$!
   order+=(recorder)
 fi
+# (the DAQ bridge is both the simulator and the converter: no node reads its motor
+# torque but the observers, and /clock has one reader fewer)
+in_loop=1; [ "$plant" = daq ] && in_loop=0
 readers="/rig/encoders=$((1 + observers)),/rig/torque_command=$((1 + observers))"
-readers+=",/rig/motor_torque=$((1 + observers)),/rig/bit_load=$((observers - 1))"
-readers+=",/rig/controller_state=$((observers - 1)),/clock=$((3 + observers - 1))"
+readers+=",/rig/motor_torque=$((in_loop + observers)),/rig/bit_load=$((observers - 1))"
+readers+=",/rig/controller_state=$((observers - 1)),/clock=$((2 + in_loop + observers - 1))"
 start rig_monitor rig_ros rig_monitor -p "scenario:=$scenario" \
   -p "metrics_path:=$run_dir/metrics.json" -p "samples_path:=$run_dir/samples.csv"
-start actuator_node actuator_node actuator_node -p "expected_readers:=$readers"
+if [ "$plant" = sim ]; then
+  start actuator_node actuator_node actuator_node -p "expected_readers:=$readers"
+fi
 start smc_controller_node smc_controller_node smc_controller_node -p "expected_readers:=$readers"
-start rig_sim_node rig_sim_node rig_sim_node -p "expected_readers:=$readers" \
-  -p "report_path:=$run_dir/realtime.json"
-echo "run_rig.sh: $scenario, $mode, ROS_DOMAIN_ID=$ROS_DOMAIN_ID; logs in $run_dir" >&2
+if [ "$plant" = sim ]; then
+  start rig_sim_node rig_sim_node rig_sim_node -p "expected_readers:=$readers" \
+    -p "report_path:=$run_dir/realtime.json"
+else
+  start daq_bridge_node daq_bridge_node daq_bridge_node -p "expected_readers:=$readers" \
+    -p "report_path:=$run_dir/daq_bridge.json" "${daq_args[@]}"
+fi
+echo "run_rig.sh: $scenario, $mode, plant $plant, ROS_DOMAIN_ID=$ROS_DOMAIN_ID; logs in $run_dir" >&2
 
 # The run ends when the monitor has seen the last sample (lockstep) or after the wall
 # time (realtime, the simulator stops itself); a node that stops before is a failure.
@@ -176,7 +211,7 @@ while alive rig_monitor; do
     if ! alive "$name"; then
       wait "${pid[$name]}"
       code=$?
-      if [ "$name" != rig_sim_node ] || [ "$code" != 0 ]; then
+      if [ "$name" != "$plant_node" ] || [ "$code" != 0 ]; then
         failed+=("$name (exit $code)")
       fi
     fi
@@ -187,8 +222,8 @@ while alive rig_monitor; do
   fi
   sleep 0.2
 done
-# Stopping the simulator first lets the monitor measure what ran.
-if alive rig_sim_node; then kill -INT -- "-${pid[rig_sim_node]}" 2>/dev/null; sleep 0.5; fi
+# Stopping the simulator (or the bridge) first lets the monitor measure what ran.
+if alive "$plant_node"; then kill -INT -- "-${pid[$plant_node]}" 2>/dev/null; sleep 0.5; fi
 if alive rig_monitor; then kill -INT -- "-${pid[rig_monitor]}" 2>/dev/null; fi
 for t in $(seq 50); do alive rig_monitor || break; sleep 0.1; done
 stop
@@ -204,6 +239,7 @@ done
 if [ -f "$run_dir/metrics.json" ]; then
   summary=(ros2 run rig_core rigctl summary "$run_dir/metrics.json")
   [ -f "$run_dir/realtime.json" ] && summary+=("$run_dir/realtime.json")
+  [ -f "$run_dir/daq_bridge.json" ] && summary+=("$run_dir/daq_bridge.json")
   [ $json = 1 ] && summary+=(--json)
   "${summary[@]}"
 else

@@ -47,14 +47,23 @@ def saturate(torque_nm, model):
 
 
 @njit
+def converter_output(delay_line, head, command_nm, model):
+    """The torque applied this sample if this sample's command is ``command_nm``
+    (the oldest command in the line; this one itself without delay)."""
+    if model.delay_samples == 0:
+        return saturate(command_nm, model)
+    return saturate(delay_line[head], model)
+
+
+@njit
 def converter_step(delay_line, head, command_nm, model):
     """Take this sample's command, return (applied torque, next head).
 
     ``delay_line`` is updated in place: it holds the last ``delay_samples``
     commands, the oldest at ``head``.
     """
+    applied = converter_output(delay_line, head, command_nm, model)
     if model.delay_samples == 0:
-        return saturate(command_nm, model), head
-    delayed = delay_line[head]
+        return applied, head
     delay_line[head] = command_nm
-    return saturate(delayed, model), (head + 1) % model.delay_samples
+    return applied, (head + 1) % model.delay_samples

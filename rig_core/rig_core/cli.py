@@ -119,7 +119,8 @@ def cmd_summary(args):
         return 0
     _print_summary(merged)
     extra = [k for k in ("samples_received", "samples_expected", "late_ticks", "late_torques",
-                         "latency_p50_ms", "latency_p99_ms") if k in merged]
+                         "latency_p50_ms", "latency_p99_ms", "backend", "watchdog_trips",
+                         "clamped_commands", "refused_commands") if k in merged]
     for key in extra:
         print(f"{key.replace('_', ' '):<18}  {merged[key]}")
     return 0

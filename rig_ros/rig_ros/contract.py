@@ -10,6 +10,8 @@ by the DAQ bridge: names, types, QoS, stamps and message conversion.
 | /rig/motor_torque      | geometry_msgs/WrenchStamped   | torque.z T_t (N m), applied by the motor |
 | /rig/controller_state  | sensor_msgs/JointState        | the SMC's internals, see CONTROLLER_STATE|
 | /clock                 | rosgraph_msgs/Clock           | simulated time (lockstep only)           |
+| /diagnostics           | diagnostic_msgs/DiagnosticArray | node state (the DAQ bridge: watchdog,  |
+|                        |                               | clamped and refused commands)            |
 
 SI units; header.stamp is the sample instant, and a command carries the stamp of
 the sample it was computed from. The applied torque for sample instant t carries
@@ -27,6 +29,7 @@ TORQUE_COMMAND = "/rig/torque_command"
 MOTOR_TORQUE = "/rig/motor_torque"
 CONTROLLER_STATE = "/rig/controller_state"
 CLOCK = "/clock"
+DIAGNOSTICS = "/diagnostics"
 
 JOINTS = ["top_drive", "bit"]
 FRAME_ID = "rig"

@@ -18,7 +18,8 @@ def run(args, env, timeout=120):
 
 @pytest.mark.parametrize("args, words", [
     (["--bag", "/"], ["--bag /: already exists"]),
-    (["--plant", "daq"], ["--plant daq", "not available yet"]),
+    (["--dry-run"], ["--daq-config and --dry-run go with --plant daq"]),
+    (["--plant", "daq", "--daq-config", "/no/such.yaml"], ["--daq-config /no/such.yaml: no such file"]),
     (["--plant", "real"], ["--plant must be sim or daq"]),
     (["--frobnicate"], ["unknown option --frobnicate"]),
     (["--scenario"], ["--scenario needs a value"]),

@@ -1,0 +1,14 @@
+# Settings of daq_bridge_node. The hardware (channels, scaling, limits, safe torque) is
+# in a DAQ config file (daq_config, default config/daq.yaml); the rig's parameters
+# (run.sample_period_s, and plant.*, bit.*, actuator.* for the model backend) come from
+# rig_core's config/rig.yaml and the run's --params-file.
+daq_bridge_node:
+  ros__parameters:
+    time_mode: lockstep        # lockstep (model backend only): owns time like rig_sim_node;
+                               # realtime: paced by the hardware's sample clock
+    daq_config: ""             # the DAQ config file; "" = this package's config/daq.yaml
+    expected_readers: "/rig/encoders=1"  # TOPIC=N,...: readers each published topic needs before
+                               # this node publishes on it (run_rig.sh counts its observers)
+    patience_s: 2.0            # lockstep: wall s without a sample's command before saying so
+    diagnostics_period_s: 1.0  # wall s between /diagnostics messages (and at once on a trip)
+    report_path: ""            # write the run's counters (JSON) to this file at the end

@@ -1,0 +1,213 @@
+"""daq_bridge_node: the rig's hardware behind the simulator's topics. Stands in for
+rig_sim_node and actuator_node; the controller and everything downstream see the
+same contract (rig_ros.contract).
+
+Each sample it reads the DAQ and publishes /rig/encoders and /rig/bit_load, writes
+each /rig/torque_command to the converter through the safety guard (non-finite
+refused, limits clamped, watchdog), and publishes /rig/motor_torque (the converter's
+torque estimate where one is wired, else the value written). /diagnostics carries
+its state.
+
+lockstep (model backend only): like rig_sim_node it owns time, publishes /clock and
+waits for each sample's command. realtime: the hardware's sample clock paces the
+loop; a command is written when it arrives, and the motor torque stamped t_k is
+published once the interval [t_k, t_k + h] is over.
+
+`daq_bridge_node --dry-run [--daq-config FILE] [--params FILE]` opens the channels,
+prints one scaled sample and writes nothing (no ROS needed).
+"""
+
+import json
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from rig_core.params import ParameterError
+from rig_ros import contract, parameters
+from rig_ros.inbox import Inbox
+from rig_ros.node_main import main as node_main
+from rig_ros.node_main import wait_for_all_readers, wait_for_writers
+
+from . import config as daq_config
+from .backends import DaqError, make_backend
+from .diagnostics import diagnostics_msg
+from .dry_run import dry_run
+from .guard import CommandGuard
+
+PACKAGE = "daq_bridge_node"
+
+
+class DaqBridgeNode(Node):
+    def __init__(self):
+        super().__init__(PACKAGE)
+        self.params, self.settings = parameters.declare(self, PACKAGE, owns_time=True)
+        self.daq = daq_config.load(self.settings["daq_config"] or None)
+        self.lockstep = self.settings["time_mode"] == "lockstep"
+        if self.lockstep and self.daq.backend != "model":
+            raise ParameterError(f"time_mode = lockstep: the {self.daq.backend} backend is real "
+                                 "hardware, which cannot wait for the controller; use realtime")
+        self.backend = make_backend(self.daq, self.params, realtime=not self.lockstep)
+        self.guard = CommandGuard(self.daq.safety)
+        self.h_s = self.params.run.sample_period_s
+        self.h_ns = contract.sample_period_ns(self.h_s)
+        qos = contract.rig_qos()
+        self.inbox = Inbox(self)
+        self.encoders_pub = self.inbox.publisher(JointState, contract.ENCODERS, qos)
+        self.bit_load_pub = self.inbox.publisher(WrenchStamped, contract.BIT_LOAD, qos)
+        self.motor_pub = self.inbox.publisher(WrenchStamped, contract.MOTOR_TORQUE, qos)
+        self.clock_pub = self.inbox.publisher(Clock, contract.CLOCK, qos) if self.lockstep else None
+        self.diagnostics_pub = self.inbox.publisher(DiagnosticArray, contract.DIAGNOSTICS, 10)
+        self.command_sub = self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND,
+                                                self.on_command, qos)
+        self.commands = {}           # lockstep: stamp (ns) -> command (N m)
+        self.newest_command = -1     # realtime: newest stamp written (ns)
+        self.sample_stamp = 0        # stamp of the sample in progress (ns)
+        self.samples = self.late_commands = 0
+        self.next_diagnostics_s = 0.0
+
+    # -- commands ------------------------------------------------------------------
+    def on_command(self, msg):
+        stamp = contract.from_stamp(msg.header.stamp)
+        if self.lockstep:
+            self.commands[stamp] = msg.wrench.torque.z
+        elif stamp > self.newest_command:  # realtime: the newest command wins
+            self.late_commands += stamp < self.sample_stamp
+            self.newest_command = stamp
+            self.write(msg.wrench.torque.z)
+
+    def write(self, command_nm):
+        """The command through the guard to the converter (a refused one writes nothing:
+        the converter holds its input)."""
+        torque_nm, problem = self.guard.admit(command_nm)
+        logger = self.get_logger()
+        if torque_nm is None:
+            logger.error(f"{problem}; the converter holds its input",
+                         throttle_duration_sec=1.0)
+            return
+        if problem:
+            logger.warning(f"{problem} ({self.guard.clamped} so far)", throttle_duration_sec=5.0)
+        if self.guard.released_now:
+            logger.info("torque commands are back: watchdog released")
+            self.publish_diagnostics(force=True)
+        self.backend.write(torque_nm)
+
+    def end_of_sample(self):
+        if self.guard.end_of_sample():
+            safe = self.daq.safety.safe_torque_nm
+            self.backend.write(safe)
+            self.get_logger().error(
+                f"no torque command for {self.guard.silent_samples} samples: watchdog wrote the "
+                f"safe torque {safe} N m (trip {self.guard.trips})")
+            self.publish_diagnostics(force=True)
+
+    # -- samples -------------------------------------------------------------------
+    def publish_sample(self, stamp_ns, sample):
+        if self.clock_pub is not None:
+            self.clock_pub.publish(Clock(clock=contract.to_stamp(stamp_ns)))
+        self.encoders_pub.publish(contract.encoders_msg(stamp_ns, sample))
+        self.bit_load_pub.publish(contract.wrench_msg(stamp_ns, sample.torque_on_bit_nm,
+                                                      sample.weight_on_bit_n))
+        self.samples += 1
+
+    def publish_motor_torque(self, stamp_ns):
+        self.motor_pub.publish(contract.wrench_msg(stamp_ns, self.backend.applied_torque_nm()))
+
+    def publish_diagnostics(self, force=False):
+        now_s = time.monotonic()
+        if force or now_s >= self.next_diagnostics_s:
+            self.next_diagnostics_s = now_s + self.settings["diagnostics_period_s"]
+            self.diagnostics_pub.publish(diagnostics_msg(self, self.state()))
+
+    def state(self):
+        return {"backend": self.backend.name, "time_mode": self.settings["time_mode"],
+                "samples": self.samples, "watchdog_tripped": self.guard.tripped,
+                "watchdog_trips": self.guard.trips, "clamped_commands": self.guard.clamped,
+                "refused_commands": self.guard.refused, "late_commands": self.late_commands,
+                "late_hardware_samples": getattr(self.backend, "late_samples", 0),
+                "motor_torque_nm": self.backend.applied_torque_nm()}
+
+    # -- runs ----------------------------------------------------------------------
+    def run(self):
+        publishers = [p for p in (self.encoders_pub, self.bit_load_pub, self.motor_pub,
+                                  self.clock_pub) if p is not None]
+        if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"])
+                and wait_for_writers(self, self.command_sub, 1)):
+            return 0
+        self.get_logger().info(f"backend {self.backend.describe()}; config {self.daq.source}")
+        try:
+            self.backend.open()
+            return self.run_lockstep() if self.lockstep else self.run_realtime()
+        except DaqError as exc:
+            self.get_logger().error(f"{exc}; stopping")
+            return 1
+        finally:
+            try:
+                self.backend.close(write_safe=True)  # the safe torque, then the tasks close
+            except DaqError as exc:
+                self.get_logger().error(f"writing the safe torque at shutdown: {exc}")
+            self.publish_diagnostics(force=True)
+            self.report()
+
+    def run_lockstep(self):
+        n = self.params.n_samples
+        self.get_logger().info(f"lockstep run: {n} samples at h = {self.h_s} s")
+        for k in range(n):
+            self.sample_stamp = stamp = k * self.h_ns
+            self.publish_sample(stamp, self.backend.read())
+
+            def say(k=k, stamp=stamp):
+                self.get_logger().warning(
+                    f"waiting for {contract.TORQUE_COMMAND} stamped {stamp / 1e9:.6f} s (sample "
+                    f"{k}) for over {self.settings['patience_s']} s: is smc_controller_node "
+                    "running?")
+            if not self.inbox.spin_until(lambda: stamp in self.commands,
+                                         patience_s=self.settings["patience_s"],
+                                         on_impatience=say):
+                return 0
+            self.write(self.commands.pop(stamp))
+            self.publish_motor_torque(stamp)
+            self.publish_diagnostics()
+        self.get_logger().info(f"lockstep run done: {n} samples")
+        return 0
+
+    def run_realtime(self):
+        n = self.params.n_samples
+        self.get_logger().info(f"realtime run: {n} samples at h = {self.h_s} s")
+        start_ns = self.get_clock().now().nanoseconds
+        start_s = time.monotonic()
+        for k in range(n):
+            if k:  # the interval of the previous sample is over: its torque is known
+                self.publish_motor_torque(self.sample_stamp)
+            sample = self.backend.read()  # blocks until the sample clock's k-th tick
+            self.sample_stamp = start_ns + k * self.h_ns
+            self.publish_sample(self.sample_stamp, sample)
+            deadline = start_s + (k + 1) * self.h_s
+            if not self.inbox.spin_until(lambda: time.monotonic() >= deadline, deadline=deadline):
+                break
+            self.end_of_sample()
+            self.publish_diagnostics()
+        self.publish_motor_torque(self.sample_stamp)
+        return 0
+
+    def report(self):
+        state = self.state()
+        self.get_logger().info("run done: " + json.dumps(state))
+        if self.settings["report_path"]:
+            with open(self.settings["report_path"], "w") as f:
+                json.dump(state, f)
+
+
+def main(args=None):
+    argv = sys.argv[1:]
+    if "--dry-run" in argv:
+        return dry_run(argv)
+    return node_main(DaqBridgeNode, PACKAGE)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

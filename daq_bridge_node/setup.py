@@ -1,0 +1,28 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "daq_bridge_node"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Rig emulator maintainers",
+    maintainer_email="rig-emulator@example.com",
+    description="DAQ bridge: the rig's encoders, load cell and frequency converter behind the "
+                "simulator's topics (NI-DAQmx, or the core's model as mock hardware).",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "daq_bridge_node = daq_bridge_node.node:main",
+        ],
+    },
+)
