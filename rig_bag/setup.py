@@ -24,6 +24,7 @@ setup(
             "record = rig_bag.record:main",
             "play = rig_bag.play:main",
             "info = rig_bag.info:main",
+            "recover = rig_bag.recover:main",
             "rig_bag = rig_bag.cli:main",
         ],
     },

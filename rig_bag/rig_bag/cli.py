@@ -1,12 +1,13 @@
-"""rig_bag: record | play | info (the same as `ros2 run rig_bag <verb>`)."""
+"""rig_bag: record | play | info | recover (the same as `ros2 run rig_bag <verb>`)."""
 
 import sys
 
-USAGE = "usage: rig_bag {record,play,info} ...   (rig_bag VERB --help for more)"
+USAGE = "usage: rig_bag {record,play,info,recover} ...   (rig_bag VERB --help for more)"
 
 
 def main():
-    verbs = {"record": "rig_bag.record", "play": "rig_bag.play", "info": "rig_bag.info"}
+    verbs = {"record": "rig_bag.record", "play": "rig_bag.play", "info": "rig_bag.info",
+             "recover": "rig_bag.recover"}
     if len(sys.argv) < 2 or sys.argv[1] not in verbs:
         print(USAGE, file=sys.stderr)
         return 0 if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help") else 2

@@ -5,7 +5,7 @@ import datetime
 import json
 import sys
 
-from rig_core.bag import BagError, info
+from rig_core.bag import BagError, info, report_damage
 
 
 def main(argv=None):
@@ -13,14 +13,15 @@ def main(argv=None):
     parser.add_argument("bag", help="rosbag2 directory or .mcap file")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    damage = []
     try:
-        summary = info(args.bag)
+        summary = info(args.bag, damage=damage)
     except (BagError, OSError) as exc:
         print(f"info: error: {exc}", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(summary))
-        return 0
+        return report_damage("info", damage)
     start = summary["start_ns"]
     started = "-" if start is None else (
         f"{datetime.datetime.fromtimestamp(start / 1e9, datetime.timezone.utc).isoformat()} "
@@ -36,7 +37,7 @@ def main(argv=None):
     for key, value in summary["run"].items():
         first_line = value.splitlines()[0] if value else ""
         print(f"Run {key}: {first_line}" + (" ..." if "\n" in value else ""))
-    return 0
+    return report_damage("info", damage)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
-from rig_core.bag import BagError, iter_raw, topic_table
+from rig_core.bag import BagError, iter_raw, report_damage, topic_table
 from rig_ros.node_main import shutdown, wait_for_readers
 
 from . import qos as bag_qos
@@ -59,7 +59,8 @@ class Player(Node):
         super().__init__("rig_bag_player")
         self.args = args
         self.publishers_by_topic = {}
-        for topic, (type_name, qos_yaml, _) in topic_table(args.bag).items():
+        self.damage = []  # what a damaged bag lost (said once, at the end)
+        for topic, (type_name, qos_yaml, _) in topic_table(args.bag, damage=[]).items():
             if args.topics and topic not in args.topics:
                 continue
             profiles = yaml.safe_load(qos_yaml) if qos_yaml else None
@@ -78,7 +79,8 @@ class Player(Node):
         next_clock = 0.0
         count = 0
         offset_ns = int(self.args.start_offset * 1e9)
-        for message in iter_raw(self.args.bag, self.publishers_by_topic.keys()):
+        damage = []
+        for message in iter_raw(self.args.bag, self.publishers_by_topic.keys(), damage=damage):
             if first is None:
                 first = message.log_time_ns
             if message.log_time_ns < first + offset_ns:
@@ -102,6 +104,7 @@ class Player(Node):
                 break
             self.publishers_by_topic[message.topic].publish(message.data)
             count += 1
+        self.damage = damage
         return count
 
     def run(self):
@@ -116,7 +119,7 @@ class Player(Node):
         for publisher in self.publishers_by_topic.values():
             publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         self.get_logger().info(f"played {total} messages from {self.args.bag}")
-        return 0
+        return report_damage("play", self.damage)
 
 
 def main(argv=None):

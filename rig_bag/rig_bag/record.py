@@ -160,6 +160,7 @@ class Recorder(Node):
                 self.next_discovery = time.monotonic() + DISCOVERY_PERIOD_S
                 self.discover()
             self.inbox.spin_once(DISCOVERY_PERIOD_S)
+            self.writer.flush_if_due()
         while self.inbox.drain():  # everything that arrived before the signal
             pass
 

@@ -17,11 +17,16 @@ a bare or truncated file still says what it holds.
 
 import heapq
 import os
+import struct
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
 METADATA_FILE = "metadata.yaml"
@@ -29,13 +34,35 @@ METADATA_VERSION = 9
 ROS_DISTRO = "jazzy"
 RUN_METADATA_RECORD = "rig"       # our run description (scenario, parameters, revision)
 ROSBAG2_METADATA_RECORD = "rosbag2"
-# A chunk is closed (and so safe on disk) at least this often, even if small.
+# A chunk is closed (and so safe on disk) at least this often, even if small: by log
+# time as messages come, and by wall time (flush_if_due) when they stop.
 FLUSH_PERIOD_NS = 1_000_000_000
 CHUNK_SIZE_BYTES = 1024 * 1024
 
 
 class BagError(RuntimeError):
     """A bag that cannot be written or read as asked."""
+
+
+# Exit status of info, play, metrics and plot when they used every intact message of
+# a damaged bag (after saying what was lost).
+EXIT_DAMAGED = 3
+
+
+def report_damage(tool, damage):
+    """Print what a damaged bag lost (stderr); the exit status to use."""
+    import sys
+    for problem in damage:
+        print(f"{tool}: error: {problem}", file=sys.stderr)
+    if damage:
+        print(f"{tool}: error: the bag is damaged; the result above uses every intact message. "
+              "`rig_bag recover BAG` repairs it.", file=sys.stderr)
+        return EXIT_DAMAGED
+    return 0
+
+
+# What a damaged MCAP file raises while it is read front to back.
+STREAM_ERRORS = (McapError, struct.error, ValueError, EOFError, OSError, KeyError)
 
 
 @dataclass
@@ -79,6 +106,8 @@ class BagWriter:
         self.current = None
         self.sequence = {}
         self.last_flush_ns = None
+        self.unflushed = 0                  # messages not yet on disk
+        self.last_flush_wall_ns = time.monotonic_ns()
         self._open_file()
 
     # -- files
@@ -135,6 +164,7 @@ class BagWriter:
         f.start_ns = log_time_ns if f.start_ns is None else min(f.start_ns, log_time_ns)
         f.end_ns = log_time_ns if f.end_ns is None else max(f.end_ns, log_time_ns)
         f.message_count += 1
+        self.unflushed += 1
         self.topics[topic].message_count += 1
         # bound what a crash can take: close a chunk at least every FLUSH_PERIOD_NS
         if self.last_flush_ns is None:
@@ -146,6 +176,14 @@ class BagWriter:
         """Close the chunk in progress and push it to the file."""
         self.current.writer.flush()
         self.last_flush_ns = now_ns
+        self.unflushed = 0
+        self.last_flush_wall_ns = time.monotonic_ns()
+
+    def flush_if_due(self):
+        """Flush if messages have waited FLUSH_PERIOD_NS of wall time (the recorder calls
+        this while it waits, so that a stall does not keep them in memory)."""
+        if self.unflushed and time.monotonic_ns() - self.last_flush_wall_ns >= FLUSH_PERIOD_NS:
+            self.flush(self.last_flush_ns)
 
     def _split_due(self, f, log_time_ns):
         if self.split_duration_ns and log_time_ns - f.start_ns >= self.split_duration_ns:
@@ -233,11 +271,10 @@ def run_description(path):
     meta = read_metadata(path)
     if meta is not None and meta.get("custom_data"):
         return dict(meta["custom_data"])
-    with open(bag_files(path)[0], "rb") as f:
-        for record in make_reader(f).iter_metadata():
-            if record.name == RUN_METADATA_RECORD:
-                return dict(record.metadata)
-    return {}
+    stream = FileStream(bag_files(path)[0])
+    for _ in stream.messages():  # the record comes first: stop at the first message
+        break
+    return dict(stream.metadata.get(RUN_METADATA_RECORD, {}))
 
 
 @dataclass
@@ -247,62 +284,179 @@ class RawMessage:
     log_time_ns: int
     publish_time_ns: int
     data: bytes
-    qos: str  # offered_qos_profiles (YAML) of the channel
+    qos: str              # offered_qos_profiles (YAML) of the channel
+    schema: object = None  # the mcap Schema record (for decoding)
 
 
-def iter_raw(path, topics=None):
-    """Every message of a bag (all files) in log-time order."""
+class FileStream:
+    """One MCAP file read front to back, record by record, without its index: so that
+    a file cut short (a killed recorder) or with a corrupted chunk still gives every
+    message of its intact chunks. What is wrong goes into ``problems``, one sentence
+    each, naming the file and what was lost."""
+
+    def __init__(self, file_path):
+        self.path = Path(file_path)
+        self.schemas, self.channels, self.metadata = {}, {}, {}
+        self.problems = []
+        self.complete = False       # the footer was reached
+        self.valid_bytes = 0        # end of the last intact record
+        self.chunks_skipped = 0
+
+    def messages(self):
+        """(schema, channel, message) of every intact message, in file order."""
+        with open(self.path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            records = StreamReader(f, emit_chunks=True, validate_crcs=True).records
+            while True:
+                try:
+                    record = next(records)
+                except StopIteration:
+                    break
+                except STREAM_ERRORS as exc:
+                    if self.valid_bytes == size:
+                        self.problems.append(
+                            f"{self.path.name}: ends after byte {size} without its footer (the "
+                            "recorder did not close it): what it had not yet flushed is lost")
+                    else:
+                        self.problems.append(
+                            f"{self.path.name}: damaged or cut short after byte {self.valid_bytes} "
+                            f"of {size} ({type(exc).__name__}: {exc}): the "
+                            f"{size - self.valid_bytes} bytes after it are lost")
+                    return
+                self.valid_bytes = f.tell()
+                if isinstance(record, Chunk):
+                    try:
+                        inner = breakup_chunk(record, validate_crc=True)
+                    except STREAM_ERRORS as exc:
+                        self.chunks_skipped += 1
+                        self.problems.append(
+                            f"{self.path.name}: a corrupted chunk skipped (log times "
+                            f"{record.message_start_time / 1e9:.3f}-"
+                            f"{record.message_end_time / 1e9:.3f} s; {type(exc).__name__}: {exc})")
+                        continue
+                else:
+                    inner = [record]
+                for r in inner:
+                    if isinstance(r, Message):
+                        channel = self.channels.get(r.channel_id)
+                        if channel is not None:
+                            yield self.schemas.get(channel.schema_id), channel, r
+                    elif isinstance(r, Schema):
+                        self.schemas[r.id] = r
+                    elif isinstance(r, Channel):
+                        self.channels[r.id] = r
+                    elif isinstance(r, Metadata):
+                        self.metadata[r.name] = dict(r.metadata)
+                    elif isinstance(r, Footer):
+                        self.complete = True
+        if not self.complete:
+            self.problems.append(f"{self.path.name}: cut short, no footer after byte "
+                                 f"{self.valid_bytes} (the recorder did not close it)")
+
+
+def check_damage(damage, problems):
+    """Add problems to the caller's ``damage`` list, or raise if it gave none."""
+    if not problems:
+        return
+    if damage is None:
+        raise BagError("; ".join(problems) + ". `rig_bag recover BAG` repairs the bag.")
+    damage.extend(problems)
+
+
+def iter_raw(path, topics=None, damage=None):
+    """Every message of a bag (all files) in log-time order.
+
+    A damaged file gives every message of its intact chunks; what was lost goes into
+    the list ``damage`` (without one, BagError is raised at the end)."""
+    wanted = set(topics) if topics else None
+    problems = []
+
     def one_file(file_path):
-        with open(file_path, "rb") as f:
-            reader = make_reader(f)
-            for schema, channel, message in reader.iter_messages(
-                    topics=list(topics) if topics else None, log_time_order=True):
+        stream = FileStream(file_path)
+        for schema, channel, message in stream.messages():
+            if wanted is None or channel.topic in wanted:
                 yield (message.log_time, str(file_path), message.sequence,
                        RawMessage(channel.topic, schema.name if schema else "", message.log_time,
                                   message.publish_time, message.data,
-                                  channel.metadata.get("offered_qos_profiles", "")))
+                                  channel.metadata.get("offered_qos_profiles", ""), schema))
+        problems.extend(stream.problems)
     for *_, message in heapq.merge(*(one_file(p) for p in bag_files(path)),
                                    key=lambda item: item[:3]):
         yield message
+    check_damage(damage, problems)
 
 
-def topic_table(path):
-    """{topic: (type, offered_qos_profiles YAML, count)} from the files' summaries."""
-    table = {}
-    for file_path in bag_files(path):
+def _summary(file_path):
+    """The file's summary section, or None if the file has none (or a broken one)."""
+    try:
         with open(file_path, "rb") as f:
-            summary = make_reader(f).get_summary()
-        if summary is None:
-            continue
-        for channel_id, channel in summary.channels.items():
-            schema = summary.schemas.get(channel.schema_id)
-            count = summary.statistics.channel_message_counts.get(channel_id, 0) \
-                if summary.statistics else 0
-            kind, qos, total = table.get(channel.topic, (
-                schema.name if schema else "", channel.metadata.get("offered_qos_profiles", ""), 0))
-            table[channel.topic] = (kind, qos, total + count)
+            return make_reader(f).get_summary()
+    except STREAM_ERRORS:
+        return None
+
+
+def _scanned_counts(file_path, problems):
+    """{topic: (type, qos, count)} and (first, last) log time, by reading every message."""
+    stream = FileStream(file_path)
+    counts, start, end = {}, None, None
+    for schema, channel, message in stream.messages():
+        kind, qos, n = counts.get(channel.topic, (
+            schema.name if schema else "", channel.metadata.get("offered_qos_profiles", ""), 0))
+        counts[channel.topic] = (kind, qos, n + 1)
+        start = message.log_time if start is None else min(start, message.log_time)
+        end = message.log_time if end is None else max(end, message.log_time)
+    problems.extend(stream.problems)
+    return counts, start, end
+
+
+def _file_table(file_path, problems):
+    """Per-topic counts and log-time span of one file: from its summary where it is
+    intact, else by reading it through."""
+    summary = _summary(file_path)
+    if summary is None or summary.statistics is None:
+        return _scanned_counts(file_path, problems)
+    table = {}
+    for channel_id, channel in summary.channels.items():
+        schema = summary.schemas.get(channel.schema_id)
+        count = summary.statistics.channel_message_counts.get(channel_id, 0)
+        kind, qos, total = table.get(channel.topic, (
+            schema.name if schema else "", channel.metadata.get("offered_qos_profiles", ""), 0))
+        table[channel.topic] = (kind, qos, total + count)
+    stats = summary.statistics
+    span = (stats.message_start_time, stats.message_end_time) if stats.message_count else (None, None)
+    return (table, *span)
+
+
+def topic_table(path, damage=None):
+    """{topic: (type, offered_qos_profiles YAML, count)} of every file."""
+    table, problems = {}, []
+    for file_path in bag_files(path):
+        for topic, (kind, qos, count) in _file_table(file_path, problems)[0].items():
+            table[topic] = (kind, qos, table.get(topic, (kind, qos, 0))[2] + count)
+    check_damage(damage, problems)
     return table
 
 
-def info(path):
+def info(path, damage=None):
     """What `rig_bag info` prints: duration, start, size, count and type per topic."""
     files = bag_files(path)
     start = end = None
+    topics, problems = {}, []
     for file_path in files:
-        with open(file_path, "rb") as f:
-            summary = make_reader(f).get_summary()
-        if summary is not None and summary.statistics and summary.statistics.message_count:
-            s, e = summary.statistics.message_start_time, summary.statistics.message_end_time
+        table, s, e = _file_table(file_path, problems)
+        for topic, (kind, qos, count) in table.items():
+            topics[topic] = (kind, qos, topics.get(topic, (kind, qos, 0))[2] + count)
+        if s is not None:
             start = s if start is None else min(start, s)
             end = e if end is None else max(end, e)
-    topics = topic_table(path)
+    check_damage(damage, problems)
     return {"path": str(path), "files": [str(p) for p in files],
             "size_bytes": sum(p.stat().st_size for p in files),
             "start_ns": start, "duration_s": ((end - start) / 1e9) if start is not None else 0.0,
             "message_count": sum(count for _, _, count in topics.values()),
             "topics": {name: {"type": kind, "count": count}
                        for name, (kind, _, count) in sorted(topics.items())},
-            "run": run_description(path)}
+            "run": run_description(path), "damage": problems}
 
 
 # ---------------------------------------------------------------- the rig's runs
@@ -318,35 +472,36 @@ def _stamp_ns(msg):
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
-def rig_samples(path):
+def rig_samples(path, damage=None):
     """The rig's samples in a bag, by stamp: {column: array}, with the names of
     rig_core.simulate.COLUMNS (those the topics carry; the rest NaN).
 
     time_s counts from the first encoder sample (0 in lockstep, where stamps are
     sim time from 0); a sample without its command, torque or state has NaN there.
+    A damaged bag gives every intact sample, its damage into ``damage`` (see iter_raw).
     """
     import numpy as np
     from mcap_ros2.decoder import DecoderFactory
     from .simulate import COLUMNS
-    rows = {}
-    for file_path in bag_files(path):
-        with open(file_path, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            for _, channel, _, msg in reader.iter_decoded_messages(topics=list(RIG_TOPICS)):
-                row = rows.setdefault(_stamp_ns(msg), {})
-                if channel.topic == "/rig/encoders":
-                    row["theta_t_rad"], row["theta_b_rad"] = msg.position
-                    row["omega_t_rad_s"], row["omega_b_rad_s"] = msg.velocity
-                elif channel.topic == "/rig/bit_load":
-                    row["bit_torque_nm"] = msg.wrench.torque.z
-                elif channel.topic == "/rig/torque_command":
-                    row["command_torque_nm"] = msg.wrench.torque.z
-                elif channel.topic == "/rig/motor_torque":
-                    row["motor_torque_nm"] = msg.wrench.torque.z
-                else:
-                    for name, value in zip(msg.name, msg.position):
-                        if name in CONTROLLER_STATE_COLUMNS:
-                            row[CONTROLLER_STATE_COLUMNS[name]] = value
+    rows, decoders, factory = {}, {}, DecoderFactory()
+    for raw in iter_raw(path, topics=RIG_TOPICS, damage=damage):
+        if raw.type not in decoders:
+            decoders[raw.type] = factory.decoder_for("cdr", raw.schema)
+        msg = decoders[raw.type](raw.data)
+        row = rows.setdefault(_stamp_ns(msg), {})
+        if raw.topic == "/rig/encoders":
+            row["theta_t_rad"], row["theta_b_rad"] = msg.position
+            row["omega_t_rad_s"], row["omega_b_rad_s"] = msg.velocity
+        elif raw.topic == "/rig/bit_load":
+            row["bit_torque_nm"] = msg.wrench.torque.z
+        elif raw.topic == "/rig/torque_command":
+            row["command_torque_nm"] = msg.wrench.torque.z
+        elif raw.topic == "/rig/motor_torque":
+            row["motor_torque_nm"] = msg.wrench.torque.z
+        else:
+            for name, value in zip(msg.name, msg.position):
+                if name in CONTROLLER_STATE_COLUMNS:
+                    row[CONTROLLER_STATE_COLUMNS[name]] = value
     stamps = sorted(s for s, row in rows.items() if "omega_b_rad_s" in row)
     if not stamps:
         raise BagError(f"{path}: no /rig/encoders samples")
@@ -355,3 +510,68 @@ def rig_samples(path):
     out["time_s"] = (np.array(stamps, dtype=np.int64) - stamps[0]) / 1e9
     out["stamp_ns"] = np.array(stamps, dtype=np.int64)
     return out
+
+
+# ---------------------------------------------------------------- repair
+
+DAMAGED_SUFFIX = ".damaged"  # the original of a repaired file is kept beside it
+
+
+def recover(path):
+    """Repair a bag whose recorder died (kill -9, power loss) or whose files were
+    damaged: every message of every intact chunk is kept, each damaged file is
+    rewritten (its original kept as NAME.mcap.damaged), and metadata.yaml is rebuilt
+    from what the files hold. Returns a report: per file what was recovered and lost.
+    """
+    import shutil
+    directory = Path(path)
+    if not directory.is_dir():
+        raise BagError(f"{directory}: not a bag directory")
+    files = sorted(directory.glob("*.mcap"), key=lambda p: (len(p.name), p.name))
+    if not files:
+        raise BagError(f"{directory}: no .mcap files to recover")
+    topics, rows, custom, report = {}, [], {}, {"bag": str(directory), "files": []}
+    for file_path in files:
+        stream = FileStream(file_path)
+        messages = list(stream.messages())
+        custom = custom or stream.metadata.get(RUN_METADATA_RECORD, {})
+        entry = {"file": file_path.name, "intact": not stream.problems,
+                 "messages": len(messages), "lost": list(stream.problems),
+                 "last_log_time_ns": max((m.log_time for _, _, m in messages), default=None),
+                 "per_topic": {}}
+        file_topics = {}
+        for schema, channel, _ in messages:
+            if channel.topic not in file_topics:
+                file_topics[channel.topic] = TopicInfo(
+                    name=channel.topic, type=schema.name if schema else "",
+                    offered_qos_profiles=yaml.safe_load(
+                        channel.metadata.get("offered_qos_profiles") or "[]") or [],
+                    type_description_hash=channel.metadata.get("topic_type_hash", ""),
+                    definition=schema.data.decode() if schema else "")
+        if stream.problems:  # rewrite what is left as a complete file
+            scratch = directory / f".recovering_{file_path.stem}"
+            shutil.rmtree(scratch, ignore_errors=True)
+            writer = BagWriter(scratch, custom_data=stream.metadata.get(RUN_METADATA_RECORD, {}))
+            for topic in file_topics.values():
+                writer.add_topic(TopicInfo(**{**topic.__dict__, "message_count": 0}))
+            for _, channel, message in messages:
+                writer.write(channel.topic, message.data, message.log_time, message.publish_time)
+            writer.close()
+            file_path.rename(file_path.with_name(file_path.name + DAMAGED_SUFFIX))
+            (scratch / f"{scratch.name}_0.mcap").rename(file_path)
+            shutil.rmtree(scratch)
+        for _, channel, _ in messages:
+            entry["per_topic"][channel.topic] = entry["per_topic"].get(channel.topic, 0) + 1
+        for name, topic in file_topics.items():
+            known = topics.setdefault(name, TopicInfo(**{**topic.__dict__, "message_count": 0}))
+            known.message_count += entry["per_topic"][name]
+        times = [m.log_time for _, _, m in messages]
+        start = min(times) if times else 0
+        rows.append((file_path.name, start, (max(times) - start) if times else 0, len(messages)))
+        report["files"].append(entry)
+    with open(directory / METADATA_FILE, "w") as out:
+        yaml.safe_dump({"rosbag2_bagfile_information": bag_metadata(topics.values(), rows, custom)},
+                       out, sort_keys=False)
+    report["messages"] = sum(e["messages"] for e in report["files"])
+    report["intact"] = all(e["intact"] for e in report["files"])
+    return report

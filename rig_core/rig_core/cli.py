@@ -126,12 +126,12 @@ def cmd_summary(args):
     return 0
 
 
-def _recorded_run(path, window=None):
+def _recorded_run(path, window=None, damage=None):
     """(scenario, params, samples) of a recorded run, from the bag's description."""
     import numpy as np
     from .bag import rig_samples, run_description
     from .scenarios import Scenario
-    run, samples = run_description(path), rig_samples(path)
+    run, samples = run_description(path), rig_samples(path, damage=damage)
     params = (rig_params.from_text(run["parameters"], f"{path}: parameters")
               if run.get("parameters") else rig_params.load())
     if run.get("scenario"):
@@ -150,8 +150,10 @@ def _recorded_run(path, window=None):
 
 
 def cmd_metrics(args):
+    from .bag import report_damage
     from .simulate import scenario_metrics
-    scenario, params, samples, run = _recorded_run(args.bag, args.window)
+    damage = []
+    scenario, params, samples, run = _recorded_run(args.bag, args.window, damage)
     m = scenario_metrics(scenario, params, samples["time_s"], samples["omega_b_rad_s"],
                          samples["motor_torque_nm"], wall_s=0.0)
     m.update({"bag": str(args.bag), "samples": int(len(samples["time_s"])),
@@ -160,19 +162,21 @@ def cmd_metrics(args):
         print(json.dumps(json_safe(m)))
     else:
         _print_summary(m)
-    return 0
+    return report_damage("rigctl", damage)
 
 
 def cmd_plot(args):
     from .plots import paper_figure
+    from .bag import report_damage
     from .simulate import COLUMNS, Trajectory
-    scenario, params, samples, run = _recorded_run(args.bag)
+    damage = []
+    scenario, params, samples, run = _recorded_run(args.bag, damage=damage)
     trajectory = Trajectory(**{name: samples[name] for name in COLUMNS})
     title = (f"{scenario.title}\nrecorded in {Path(args.bag).name} "
              f"({run.get('time_mode', '?')}, revision {run.get('revision', '?')})")
     paper_figure([("recorded run", trajectory)], args.out, title, params)
     print(f"wrote {args.out}")
-    return 0
+    return report_damage("rigctl", damage)
 
 
 def cmd_scenarios(args):
