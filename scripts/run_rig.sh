@@ -6,7 +6,8 @@ usage() {
   cat <<'EOF'
 usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=value ...]
                           [--duration S] [--realtime] [--bag DIR] [--plant sim|daq]
-                          [--daq-config FILE] [--dry-run] [--json] [--out DIR] [--timeout S]
+                          [--daq-config FILE] [--dry-run] [--respawn] [--wrap NODE=COMMAND]
+                          [--json] [--out DIR] [--timeout S]
 
   --scenario NAME   fig3 (default), fig4a, fig4b, fig8a, fig8b, fig9, table2-a ... table2-f
   --params FILE     YAML parameter file (nested sections or a ROS 2 params file); repeatable
@@ -30,6 +31,10 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
                     config/daq.yaml)
   --dry-run         with --plant daq: open the DAQ channels, print one scaled sample,
                     write nothing, and exit (no node is started)
+  --respawn         restart smc_controller_node or actuator_node when it dies (as
+                    launch's respawn does); lockstep pauses meanwhile and resumes
+  --wrap NODE=CMD   start NODE under CMD, e.g. --wrap "smc_controller_node=ip netns exec
+                    ctl" (another network namespace) or a remote shell; repeatable
 
 Lockstep ends after the simulated duration; realtime after the wall time or Ctrl-C.
 Discovery is localhost-only and the domain id is this run's own unless
@@ -71,7 +76,8 @@ die() { echo "run_rig.sh: $*" >&2; exit 2; }
 need() { [ $# -ge 2 ] && [ -n "$2" ] || die "$1 needs a value"; }
 
 scenario=fig3 duration="" mode=lockstep bag="" plant=sim json=0 out_dir="" timeout_s="" rt_priority=50
-daq_config="" dry_run=0
+daq_config="" dry_run=0 respawn=0
+declare -A wrap=()
 rigctl_args=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -84,6 +90,9 @@ while [ $# -gt 0 ]; do
     --plant) need "$@"; plant=$2; shift 2 ;;
     --daq-config) need "$@"; daq_config=$2; shift 2 ;;
     --dry-run) dry_run=1; shift ;;
+    --respawn) respawn=1; shift ;;
+    --wrap) need "$@"; [[ "$2" == *=* ]] || die "--wrap needs NODE=COMMAND, not '$2'"
+            wrap[${2%%=*}]=${2#*=}; shift 2 ;;
     --json) json=1; shift ;;
     --out) need "$@"; out_dir=$2; shift 2 ;;
     --timeout) need "$@"; timeout_s=$2; shift 2 ;;
@@ -119,6 +128,10 @@ export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $$ % 100 + 1 ))}"
 # Fast DDS: send in the publishing thread (about half the hop latency of its default
 # asynchronous mode here); ignored by other middlewares.
 export RMW_FASTRTPS_PUBLICATION_MODE="${RMW_FASTRTPS_PUBLICATION_MODE:-SYNCHRONOUS}"
+# Fast DDS: a 2 s participant lease, so that a dead node is noticed (see the file)
+rig_ros_share=$(python3 -c 'from ament_index_python.packages import get_package_share_directory as d
+print(d("rig_ros"))' 2>/dev/null) || die "rig_ros is not built: run 'make setup'"
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$rig_ros_share/config/fastdds.xml}"
 [[ "$rt_priority" =~ ^[0-9]+$ ]] && [ "$rt_priority" -le 97 ] || die "--rt-priority must be 0..97"
 # Realtime: the torque chain preempts everything else (the monitor, other work), the
 # converter first since its release is the time-critical event. Measured here: p99
@@ -149,16 +162,21 @@ if [ $dry_run = 1 ]; then
 fi
 
 ros_args=(--ros-args --params-file "$run_dir/params.yaml" -p "time_mode:=$mode")
+declare -A start_args=()
 start() {  # start NAME PACKAGE EXECUTABLE [ros args...], in its own process group
   [ $interrupted = 0 ] || exit 130
-  local name=$1 package=$2 executable=$3 prefix=()
+  local name=$1 package=$2 executable=$3 prefix=() wrapper=()
   shift 3
+  start_args[$name]=$(printf '%q ' "$package" "$executable" "$@")
   [ -n "${priority[$name]:-}" ] && prefix=(chrt -f "${priority[$name]}")
-  setsid "${prefix[@]}" ros2 run "$package" "$executable" "${ros_args[@]}" "$@" \
-    >"$run_dir/$name.log" 2>&1 </dev/null &
+  # shellcheck disable=SC2206  # the wrapper is a command line: split it into words
+  [ -n "${wrap[$name]:-}" ] && wrapper=(${wrap[$name]})
+  setsid "${prefix[@]}" "${wrapper[@]}" ros2 run "$package" "$executable" "${ros_args[@]}" "$@" \
+    >>"$run_dir/$name.log" 2>&1 </dev/null &
+  [ -z "${pid[$name]:-}" ] && order+=("$name")
   pid[$name]=$!
-  order+=("$name")
 }
+respawnable() { [ $respawn = 1 ] && { [ "$1" = smc_controller_node ] || [ "$1" = actuator_node ]; }; }
 # Readers each topic must have before its publisher starts: its consumer in the loop,
 # rig_monitor, the recorder; /clock also feeds the sim time of three nodes.
 observers=1
@@ -211,6 +229,11 @@ while alive rig_monitor; do
     if ! alive "$name"; then
       wait "${pid[$name]}"
       code=$?
+      if respawnable "$name" && [ $interrupted = 0 ]; then
+        echo "run_rig.sh: $name exited $code; restarting it (--respawn)" >&2
+        eval "start $name ${start_args[$name]}"
+        continue
+      fi
       if [ "$name" != "$plant_node" ] || [ "$code" != 0 ]; then
         failed+=("$name (exit $code)")
       fi

@@ -96,3 +96,15 @@ def offline(tmp_path, scenario, *args):
 
 def interrupt(process, sig=signal.SIGINT):
     process.send_signal(sig)
+
+
+COMPARED = ("time_s", "theta_t_rad", "theta_b_rad", "omega_t_rad_s", "omega_b_rad_s",
+            "motor_torque_nm", "command_torque_nm")
+
+
+def assert_same_samples(graph, reference, tolerance=1e-9):
+    """The graph's samples (samples.csv) against another run's, column by column."""
+    assert len(graph) == len(reference)
+    for column in COMPARED:
+        difference = np.max(np.abs(graph[column] - reference[column]))
+        assert difference <= tolerance, f"{column} differs by {difference}"

@@ -6,16 +6,21 @@ torque stamped s + tau. In lockstep that torque is published as soon as the
 command arrives, which lets the simulator run up to tau ahead of the controller;
 in realtime it is published when the ROS clock reaches s + tau. Before the first
 command is older than tau the converter holds the open-loop torque.
+
+A non-finite or implausible command is rejected (counted, logged) and the last
+valid command takes its place, as a real converter holds its input. A converter
+restarted mid-run (lockstep) takes up the commands from where the controller
+resends them; the open-loop hold is for the start of a run only.
 """
 
 import collections
-import math
 
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
 from rig_core.actuator import saturate
 from rig_ros import contract, parameters
+from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
 from rig_ros.node_main import wait_for_all_readers
@@ -40,19 +45,31 @@ class ActuatorNode(Node):
         self.pending = collections.deque()  # realtime: (due stamp ns, command N m)
         self.started = False
         self.last_command = self.params.controller.open_loop_torque_nm
+        self.commands = 0
+        self.rejections = Rejections(self)
+        self.diagnostics = Diagnostics(self, self.inbox, self.status,
+                                       self.settings["diagnostics_period_s"])
+
+    def status(self):
+        values = {"time_mode": self.settings["time_mode"], "commands": self.commands,
+                  "last_command_nm": self.last_command, "pending": len(self.pending),
+                  **self.rejections.values()}
+        return ("warn" if self.rejections.total else "ok"), "running", values
 
     def apply(self, stamp_ns, command_nm):
         self.motor_pub.publish(contract.wrench_msg(stamp_ns, saturate(command_nm, self.model)))
 
     def on_command(self, msg):
         command, stamp = msg.wrench.torque.z, contract.from_stamp(msg.header.stamp)
-        if not math.isfinite(command):
-            self.get_logger().error(f"refused a non-finite torque command ({command}); holding "
-                                    f"{self.last_command} N m", throttle_duration_sec=1.0)
+        problem = contract.torque_problem(msg, self.params.limits)
+        if problem:
+            self.rejections(contract.TORQUE_COMMAND, problem,
+                            f"holding the last valid command, {self.last_command} N m")
             command = self.last_command
         self.last_command = command
-        if not self.started and self.lockstep:
-            # the hold, until the first command has passed the delay
+        self.commands += 1
+        if not self.started and self.lockstep and stamp == 0:
+            # the hold at the start of a run, until the first command has passed the delay
             for j in range(self.model.delay_samples):
                 self.apply(stamp + j * self.h_ns, self.params.controller.open_loop_torque_nm)
         self.started = True
@@ -68,6 +85,7 @@ class ActuatorNode(Node):
             return 0
         self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, self.qos)
         while self.inbox.ok():
+            self.diagnostics.tick()
             if self.lockstep or not self.pending:
                 self.inbox.spin_once()
                 continue

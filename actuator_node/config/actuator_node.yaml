@@ -6,3 +6,4 @@ actuator_node:
     time_mode: lockstep        # lockstep: delay by stamps (samples); realtime: by the ROS clock
     expected_readers: "/rig/motor_torque=1"  # TOPIC=N,...: readers each published topic needs before
                                # this node publishes on it (run_rig.sh counts its observers)
+    diagnostics_period_s: 1.0  # wall s between /diagnostics messages

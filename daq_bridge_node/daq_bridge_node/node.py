@@ -21,7 +21,6 @@ import json
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -29,13 +28,13 @@ from sensor_msgs.msg import JointState
 
 from rig_core.params import ParameterError
 from rig_ros import contract, parameters
+from rig_ros.diagnostics import Diagnostics
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
 from rig_ros.node_main import wait_for_all_readers, wait_for_writers
 
 from . import config as daq_config
 from .backends import DaqError, make_backend
-from .diagnostics import diagnostics_msg
 from .dry_run import dry_run
 from .guard import CommandGuard
 
@@ -61,14 +60,15 @@ class DaqBridgeNode(Node):
         self.bit_load_pub = self.inbox.publisher(WrenchStamped, contract.BIT_LOAD, qos)
         self.motor_pub = self.inbox.publisher(WrenchStamped, contract.MOTOR_TORQUE, qos)
         self.clock_pub = self.inbox.publisher(Clock, contract.CLOCK, qos) if self.lockstep else None
-        self.diagnostics_pub = self.inbox.publisher(DiagnosticArray, contract.DIAGNOSTICS, 10)
+        self.diagnostics = Diagnostics(self, self.inbox, self.status,
+                                       self.settings["diagnostics_period_s"],
+                                       hardware_id=self.backend.name)
         self.command_sub = self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND,
                                                 self.on_command, qos)
         self.commands = {}           # lockstep: stamp (ns) -> command (N m)
         self.newest_command = -1     # realtime: newest stamp written (ns)
         self.sample_stamp = 0        # stamp of the sample in progress (ns)
         self.samples = self.late_commands = 0
-        self.next_diagnostics_s = 0.0
 
     # -- commands ------------------------------------------------------------------
     def on_command(self, msg):
@@ -93,7 +93,7 @@ class DaqBridgeNode(Node):
             logger.warning(f"{problem} ({self.guard.clamped} so far)", throttle_duration_sec=5.0)
         if self.guard.released_now:
             logger.info("torque commands are back: watchdog released")
-            self.publish_diagnostics(force=True)
+            self.diagnostics.publish()
         self.backend.write(torque_nm)
 
     def end_of_sample(self):
@@ -103,7 +103,7 @@ class DaqBridgeNode(Node):
             self.get_logger().error(
                 f"no torque command for {self.guard.silent_samples} samples: watchdog wrote the "
                 f"safe torque {safe} N m (trip {self.guard.trips})")
-            self.publish_diagnostics(force=True)
+            self.diagnostics.publish()
 
     # -- samples -------------------------------------------------------------------
     def publish_sample(self, stamp_ns, sample):
@@ -117,11 +117,15 @@ class DaqBridgeNode(Node):
     def publish_motor_torque(self, stamp_ns):
         self.motor_pub.publish(contract.wrench_msg(stamp_ns, self.backend.applied_torque_nm()))
 
-    def publish_diagnostics(self, force=False):
-        now_s = time.monotonic()
-        if force or now_s >= self.next_diagnostics_s:
-            self.next_diagnostics_s = now_s + self.settings["diagnostics_period_s"]
-            self.diagnostics_pub.publish(diagnostics_msg(self, self.state()))
+    def status(self):
+        """/diagnostics: error while the watchdog holds the safe torque, warning once
+        commands were clamped or refused or samples were late."""
+        state = self.state()
+        if state["watchdog_tripped"]:
+            return "error", "watchdog: no torque command, safe torque written", state
+        if state["refused_commands"] or state["clamped_commands"] or state["late_hardware_samples"]:
+            return "warn", "commands refused or clamped, or samples late (see values)", state
+        return "ok", "running", state
 
     def state(self):
         return {"backend": self.backend.name, "time_mode": self.settings["time_mode"],
@@ -150,28 +154,40 @@ class DaqBridgeNode(Node):
                 self.backend.close(write_safe=True)  # the safe torque, then the tasks close
             except DaqError as exc:
                 self.get_logger().error(f"writing the safe torque at shutdown: {exc}")
-            self.publish_diagnostics(force=True)
+            self.diagnostics.publish()
             self.report()
 
     def run_lockstep(self):
         n = self.params.n_samples
         self.get_logger().info(f"lockstep run: {n} samples at h = {self.h_s} s")
+        readers = self.encoders_pub.get_subscription_count()
         for k in range(n):
             self.sample_stamp = stamp = k * self.h_ns
-            self.publish_sample(stamp, self.backend.read())
+            sample = self.backend.read()
+            self.publish_sample(stamp, sample)
+
+            def ready(stamp=stamp, sample=sample):
+                # a restarted controller gets the sample it has to answer
+                nonlocal readers
+                now = self.encoders_pub.get_subscription_count()
+                if now > readers:
+                    self.get_logger().warning(f"a new reader of {contract.ENCODERS}: publishing "
+                                              f"the sample at {stamp / 1e9:.6f} s again")
+                    self.publish_sample(stamp, sample)
+                readers = now
+                return stamp in self.commands
 
             def say(k=k, stamp=stamp):
                 self.get_logger().warning(
                     f"waiting for {contract.TORQUE_COMMAND} stamped {stamp / 1e9:.6f} s (sample "
                     f"{k}) for over {self.settings['patience_s']} s: is smc_controller_node "
                     "running?")
-            if not self.inbox.spin_until(lambda: stamp in self.commands,
-                                         patience_s=self.settings["patience_s"],
+            if not self.inbox.spin_until(ready, patience_s=self.settings["patience_s"],
                                          on_impatience=say):
                 return 0
             self.write(self.commands.pop(stamp))
             self.publish_motor_torque(stamp)
-            self.publish_diagnostics()
+            self.diagnostics.tick()
         self.get_logger().info(f"lockstep run done: {n} samples")
         return 0
 
@@ -190,7 +206,7 @@ class DaqBridgeNode(Node):
             if not self.inbox.spin_until(lambda: time.monotonic() >= deadline, deadline=deadline):
                 break
             self.end_of_sample()
-            self.publish_diagnostics()
+            self.diagnostics.tick()
         self.publish_motor_torque(self.sample_stamp)
         return 0
 

@@ -49,3 +49,9 @@ run:
   sample_period_s: 0.01  # s  controller / converter / sensor sample period h
   duration_s: 60.0       # s  simulated time
   max_step_s: 0.002      # s  longest RK4 sub-step inside a sample period
+
+# Plausibility limits of the topics' values (model spec choice): a sample or torque
+# beyond them is bad input, rejected and counted like a non-finite one.
+limits:
+  max_speed_rad_s: 200.0  # rad/s  about twice the rig's top speed (1044 rpm = 109 rad/s)
+  max_torque_nm: 1000.0   # N m    about ten times the largest command of the paper's runs

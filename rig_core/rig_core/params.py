@@ -118,8 +118,19 @@ class RunParams:
                                NUMERICS)
 
 
+@dataclass(frozen=True)
+class LimitsParams:
+    """Plausibility limits of what comes over the rig's topics: a value beyond them is
+    rejected as bad input (counted, logged), like a non-finite one."""
+
+    max_speed_rad_s: float = _param("rad/s", _positive, "largest |w_t|, |w_b| accepted from "
+                                    "/rig/encoders", SPEC)
+    max_torque_nm: float = _param("N m", _positive, "largest |T| accepted from a torque topic",
+                                  SPEC)
+
+
 SECTIONS = {"plant": PlantParams, "bit": BitParams, "actuator": ActuatorParams,
-            "controller": ControllerParams, "run": RunParams}
+            "controller": ControllerParams, "run": RunParams, "limits": LimitsParams}
 
 
 @dataclass(frozen=True)
@@ -129,6 +140,7 @@ class RigParams:
     actuator: ActuatorParams
     controller: ControllerParams
     run: RunParams
+    limits: LimitsParams
 
     # Kernel views: the tuples the numerical code takes.
     def plant_model(self):

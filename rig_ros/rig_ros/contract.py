@@ -18,6 +18,8 @@ the sample it was computed from. The applied torque for sample instant t carries
 stamp t: with a converter delay tau it comes from the command stamped t - tau.
 """
 
+import math
+
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -29,7 +31,7 @@ TORQUE_COMMAND = "/rig/torque_command"
 MOTOR_TORQUE = "/rig/motor_torque"
 CONTROLLER_STATE = "/rig/controller_state"
 CLOCK = "/clock"
-DIAGNOSTICS = "/diagnostics"
+DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, every node
 
 JOINTS = ["top_drive", "bit"]
 FRAME_ID = "rig"
@@ -112,3 +114,30 @@ def controller_state_msg(stamp_ns, output):
     msg.position = [output.surface, output.equivalent_nm, output.switching_nm, output.torque_nm,
                     1.0 if output.on else 0.0]
     return msg
+
+
+# -- bad input --------------------------------------------------------------------
+
+def encoders_problem(msg, limits):
+    """What is wrong with a /rig/encoders sample, or None. ``limits``: LimitsParams."""
+    if len(msg.position) != len(JOINTS) or len(msg.velocity) != len(JOINTS):
+        return (f"a malformed sample ({len(msg.position)} positions, {len(msg.velocity)} "
+                f"velocities; {len(JOINTS)} each expected)")
+    values = [*msg.position, *msg.velocity]
+    if not all(math.isfinite(v) for v in values):
+        return f"a non-finite sample ({values})"
+    fastest = max(abs(v) for v in msg.velocity)
+    if fastest > limits.max_speed_rad_s:
+        return (f"a sample at {fastest:g} rad/s, beyond limits.max_speed_rad_s = "
+                f"{limits.max_speed_rad_s:g} rad/s")
+    return None
+
+
+def torque_problem(msg, limits):
+    """What is wrong with a torque (/rig/torque_command, /rig/motor_torque), or None."""
+    torque = msg.wrench.torque.z
+    if not math.isfinite(torque):
+        return f"a non-finite torque ({torque})"
+    if abs(torque) > limits.max_torque_nm:
+        return f"a torque of {torque:g} N m, beyond limits.max_torque_nm = {limits.max_torque_nm:g} N m"
+    return None

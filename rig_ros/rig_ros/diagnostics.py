@@ -1,10 +1,16 @@
 """/diagnostics (diagnostic_msgs/DiagnosticArray), the ROS convention for a node's
-health: one DiagnosticStatus per node, its values as strings."""
+health, and the rejection of bad input, which every rig node counts and reports."""
+
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
           "error": DiagnosticStatus.ERROR, "stale": DiagnosticStatus.STALE}
+TOPIC = "/diagnostics"
+DEPTH = 10
+# Rejections are logged at most this often (each says how many so far).
+REJECTION_LOG_PERIOD_S = 1.0
 
 
 def status_array(node, level, message, values, hardware_id=""):
@@ -16,3 +22,46 @@ def status_array(node, level, message, values, hardware_id=""):
     array = DiagnosticArray(status=[status])
     array.header.stamp = node.get_clock().now().to_msg()
     return array
+
+
+class Diagnostics:
+    """Publishes the node's status every ``period_s`` of wall time (tick() from its
+    loop) and at once when asked (publish()). ``status()`` returns
+    (level, message, {key: value})."""
+
+    def __init__(self, node, inbox, status, period_s=1.0, hardware_id=""):
+        self.node, self.status, self.period_s = node, status, period_s
+        self.hardware_id = hardware_id
+        self.publisher = inbox.publisher(DiagnosticArray, TOPIC, DEPTH)
+        self.due_s = 0.0
+
+    def tick(self):
+        if time.monotonic() >= self.due_s:
+            self.publish()
+
+    def publish(self):
+        self.due_s = time.monotonic() + self.period_s
+        level, message, values = self.status()
+        self.publisher.publish(status_array(self.node, level, message, values, self.hardware_id))
+
+
+class Rejections:
+    """Counts bad input per topic and logs it, rate-limited, with what the node does
+    instead (``consequence``)."""
+
+    def __init__(self, node):
+        self.node = node
+        self.counts = {}
+
+    def __call__(self, topic, problem, consequence):
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        self.node.get_logger().error(
+            f"{topic}: rejected {problem} ({self.counts[topic]} so far); {consequence}",
+            throttle_duration_sec=REJECTION_LOG_PERIOD_S)
+
+    @property
+    def total(self):
+        return sum(self.counts.values())
+
+    def values(self):
+        return {f"rejected {topic}": n for topic, n in sorted(self.counts.items())}

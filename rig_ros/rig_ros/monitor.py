@@ -36,7 +36,7 @@ class RigMonitor(Node):
         self.n = self.params.n_samples
         self.samples = np.full((self.n, len(COLUMNS)), np.nan)
         self.first_stamp = 0 if self.settings["time_mode"] == "lockstep" else None
-        self.counts = {"encoders": 0, "commands": 0, "motor": 0, "outside": 0}
+        self.counts = {"encoders": 0, "commands": 0, "motor": 0, "outside": 0, "rejected": 0}
         self.inbox = Inbox(self)
         self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, qos)
         self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, qos)
@@ -52,27 +52,35 @@ class RigMonitor(Node):
         self.counts["outside"] += 1  # e.g. torques for after the run, from the delay line
         return None
 
+    # A sample, command or torque that comes again (after a node restart) overwrites
+    # its row and is counted once; bad input is left out and counted.
     def on_encoders(self, msg):
+        if contract.encoders_problem(msg, self.params.limits):
+            self.counts["rejected"] += 1
+            return
         stamp, theta_t, theta_b, omega_t, omega_b = contract.read_encoders(msg)
         k = self.row(stamp)
         self.started = self.started or time.monotonic()
         self.last = time.monotonic()
         if k is not None:
+            self.counts["encoders"] += int(np.isnan(self.samples[k, 0]))
             self.samples[k, :5] = ((stamp - self.first_stamp) / 1e9, theta_t, theta_b, omega_t,
                                    omega_b)
-            self.counts["encoders"] += 1
+
+    def on_torque(self, msg, column, kind):
+        if contract.torque_problem(msg, self.params.limits):
+            self.counts["rejected"] += 1
+            return
+        k = self.row(contract.from_stamp(msg.header.stamp))
+        if k is not None:
+            self.counts[kind] += int(np.isnan(self.samples[k, column]))
+            self.samples[k, column] = msg.wrench.torque.z
 
     def on_command(self, msg):
-        k = self.row(contract.from_stamp(msg.header.stamp))
-        if k is not None:
-            self.samples[k, 5] = msg.wrench.torque.z
-            self.counts["commands"] += 1
+        self.on_torque(msg, 5, "commands")
 
     def on_motor(self, msg):
-        k = self.row(contract.from_stamp(msg.header.stamp))
-        if k is not None:
-            self.samples[k, 6] = msg.wrench.torque.z
-            self.counts["motor"] += 1
+        self.on_torque(msg, 6, "motor")
 
     def complete(self):
         return min(self.counts["encoders"], self.counts["commands"], self.counts["motor"]) >= self.n
@@ -103,7 +111,8 @@ class RigMonitor(Node):
         result.update({"time_mode": self.settings["time_mode"], "samples_expected": self.n,
                        "samples_received": int(have.sum()),
                        "commands_received": self.counts["commands"],
-                       "motor_torques_received": self.counts["motor"]})
+                       "motor_torques_received": self.counts["motor"],
+                       "rejected_by_monitor": self.counts["rejected"]})
         text = json.dumps(json_safe(result))
         print(text, flush=True)
         if self.settings["metrics_path"]:

@@ -6,6 +6,8 @@ import sys
 import time
 
 import rclpy
+import yaml
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
@@ -27,7 +29,12 @@ def main(node_class, name):
     until its readers have acknowledged what it published (a writer's unacknowledged
     messages die with it), and only then shuts down.
     """
-    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        check_params_files(sys.argv)
+        rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    except (ParameterError, RCLError) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_PARAMETER
     try:
         node = node_class()
     except ParameterError as exc:
@@ -50,6 +57,38 @@ def main(node_class, name):
         node.destroy_node()
         shutdown()
     return code
+
+
+def check_params_files(argv):
+    """Read every --params-file of the command line as rcl will, but say what is wrong
+    by key: rcl reports only a line ("No value at line 3")."""
+    files = [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--params-file"]
+    for path in files:
+        try:
+            with open(path) as f:
+                tree = yaml.safe_load(f)
+        except OSError as exc:
+            raise ParameterError(f"--params-file {path}: cannot read it ({exc.strerror})") from None
+        except yaml.YAMLError as exc:
+            raise ParameterError(f"--params-file {path}: not valid YAML ({exc})") from None
+        for node_name, group in (tree or {}).items():
+            parameters = group.get("ros__parameters") if isinstance(group, dict) else None
+            if not isinstance(parameters, dict):
+                raise ParameterError(f"--params-file {path}: {node_name} has no ros__parameters "
+                                     "mapping")
+            for key, value in _leaves(parameters):
+                if value is None:
+                    raise ParameterError(f"{key}: no value (in --params-file {path}, "
+                                         f"{node_name})")
+
+
+def _leaves(tree, prefix=""):
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            yield from _leaves(value, name + ".")
+        else:
+            yield name, value
 
 
 def shutdown():

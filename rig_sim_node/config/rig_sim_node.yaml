@@ -9,3 +9,5 @@ rig_sim_node:
     patience_s: 2.0            # lockstep: wall s without a sample's torque before saying so
     max_lead_samples: 50       # lockstep: how far (samples) we may run ahead of the controller
     report_path: ""            # realtime: write timing statistics (JSON) to this file
+    diagnostics_period_s: 1.0  # wall s between /diagnostics messages
+    reader_check_period_s: 0.05  # lockstep, while waiting: how often to look for a new reader

@@ -5,10 +5,15 @@ lockstep: publishes /clock and the sample at t_k, waits for the motor torque
 stamped t_k, integrates to t_k + h. realtime: steps on a wall-clock timer; the
 interval [t_k, t_k + h] gets the torque stamped t_k if it has arrived, else the
 latest one (a late sample).
+
+A non-finite or implausible torque is rejected (counted, logged, on /diagnostics).
+In lockstep, when a new reader of /rig/encoders appears while we wait (a restarted
+controller), the samples whose torques have not come yet are published again, so
+that the run resumes where it paused.
 """
 
+import collections
 import json
-import math
 import time
 
 import numpy as np
@@ -19,6 +24,7 @@ from sensor_msgs.msg import JointState
 
 from rig_core.plant import plant_step, rest_state, torque_on_bit
 from rig_ros import contract, parameters
+from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
 from rig_ros.node_main import wait_for_all_readers, wait_for_writers
@@ -48,27 +54,76 @@ class RigSimNode(Node):
         self.torques = {}   # stamp (ns) -> applied torque (N m)
         self.newest_torque = -1  # newest stamp (ns) received: the converter's progress
         self.arrivals = []  # realtime: (stamp ns, arrival ns)
-        self.rejected = 0
+        self.rejections = Rejections(self)
+        self.diagnostics = Diagnostics(self, self.inbox, self.status,
+                                       self.settings["diagnostics_period_s"])
+        # lockstep: the samples published lately, to publish again to a new reader
+        self.recent = collections.deque(maxlen=self.settings["max_lead_samples"] + 2)
+        self.stamp = 0            # the sample in progress (ns)
+        self.waiting = False
+        self.readers = 0          # readers of /rig/encoders at the last look
+        self.next_reader_check_s = 0.0
+        self.republished = 0
+        # lockstep: the converter's torques run to the last command's stamp + its delay
+        self.last_torque_stamp = ((self.params.n_samples - 1)
+                                  + self.params.converter_model().delay_samples) * self.h_ns
+
+    def status(self):
+        waiting = f"waiting for {contract.MOTOR_TORQUE} stamped {self.stamp / 1e9:.6f} s"
+        values = {"time_mode": self.settings["time_mode"], "sample_stamp_s": self.stamp / 1e9,
+                  "samples_republished": self.republished, **self.rejections.values()}
+        if self.waiting:
+            return "warn", waiting, values
+        return ("warn" if self.rejections.total else "ok"), "running", values
 
     def on_motor_torque(self, msg):
-        torque = msg.wrench.torque.z
-        if not math.isfinite(torque):
-            self.rejected += 1
-            self.get_logger().error(f"refused a non-finite motor torque ({torque})",
-                                    throttle_duration_sec=1.0)
+        problem = contract.torque_problem(msg, self.params.limits)
+        if problem:
+            self.rejections(contract.MOTOR_TORQUE, problem, "ignored (the previous torque holds)")
             return
         stamp = contract.from_stamp(msg.header.stamp)
-        self.torques[stamp] = torque
+        if self.settings["time_mode"] == "lockstep":
+            if stamp < self.stamp:
+                return  # a repeat of a torque already applied (a restarted converter)
+            if stamp % self.h_ns or stamp > self.last_torque_stamp:
+                self.rejections(contract.MOTOR_TORQUE, f"a torque stamped {stamp / 1e9:.9f} s, "
+                                "off the run's sample instants", "ignored")
+                return
+        self.torques[stamp] = msg.wrench.torque.z
         self.newest_torque = max(self.newest_torque, stamp)
         if self.settings["time_mode"] == "realtime":
             self.arrivals.append((stamp, time.time_ns()))
 
     def publish_sample(self, stamp_ns):
+        messages = (contract.encoders_msg(stamp_ns, self.state), contract.wrench_msg(
+            stamp_ns, torque_on_bit(self.state, self.plant, self.bit), self.params.bit.W_b))
         if self.settings["time_mode"] == "lockstep":
             self.clock_pub.publish(Clock(clock=contract.to_stamp(stamp_ns)))
-        self.encoders_pub.publish(contract.encoders_msg(stamp_ns, self.state))
-        self.bit_load_pub.publish(contract.wrench_msg(
-            stamp_ns, torque_on_bit(self.state, self.plant, self.bit), self.params.bit.W_b))
+            self.recent.append((stamp_ns, messages))
+        self.encoders_pub.publish(messages[0])
+        self.bit_load_pub.publish(messages[1])
+
+    def check_readers(self):
+        """Lockstep, while waiting: a new reader of our samples (a restarted controller)
+        gets again every sample whose torque has not come yet."""
+        now_s = time.monotonic()
+        if now_s < self.next_reader_check_s:
+            return
+        self.next_reader_check_s = now_s + self.settings["reader_check_period_s"]
+        readers = self.encoders_pub.get_subscription_count()
+        if readers > self.readers and self.recent:
+            delay_ns = self.params.converter_model().delay_samples * self.h_ns
+            again = [(s, m) for s, m in self.recent if s > self.newest_torque - delay_ns] \
+                or [self.recent[-1]]
+            self.get_logger().warning(
+                f"a new reader of {contract.ENCODERS}: publishing again the {len(again)} "
+                f"sample(s) from {again[0][0] / 1e9:.6f} s whose torques have not come")
+            for _, (encoders, bit_load) in again:
+                self.encoders_pub.publish(encoders)
+                self.bit_load_pub.publish(bit_load)
+            self.republished += len(again)
+        self.readers = readers
+        self.diagnostics.tick()
 
     def step(self, torque_nm):
         self.state = plant_step(self.state, torque_nm, self.h_s, self.substeps, self.plant,
@@ -84,6 +139,7 @@ class RigSimNode(Node):
         if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"])
                 and wait_for_writers(self, self.torque_sub, 1)):
             return 0
+        self.readers = self.encoders_pub.get_subscription_count()
         if self.settings["time_mode"] == "lockstep":
             return self.run_lockstep()
         return self.run_realtime()
@@ -98,7 +154,7 @@ class RigSimNode(Node):
         lead_ns = (self.settings["max_lead_samples"]
                    - self.params.converter_model().delay_samples) * self.h_ns
         for k in range(n):
-            stamp = k * self.h_ns
+            self.stamp = stamp = k * self.h_ns
             self.publish_sample(stamp)
 
             def say(k=k, stamp=stamp):
@@ -106,11 +162,21 @@ class RigSimNode(Node):
                     f"waiting for {contract.MOTOR_TORQUE} stamped {stamp / 1e9:.6f} s (sample {k}) "
                     f"for over {self.settings['patience_s']} s: are actuator_node and "
                     "smc_controller_node running?")
-            if not self.inbox.spin_until(
-                    lambda: stamp in self.torques and self.newest_torque >= min(
-                        stamp - lead_ns, (n - 1) * self.h_ns),
-                    patience_s=self.settings["patience_s"], on_impatience=say):
+                self.waiting = True
+                self.diagnostics.publish()
+
+            def ready(stamp=stamp):
+                self.check_readers()
+                return stamp in self.torques and self.newest_torque >= min(
+                    stamp - lead_ns, (n - 1) * self.h_ns)
+            if not self.inbox.spin_until(ready, patience_s=self.settings["patience_s"],
+                                         on_impatience=say):
                 return 0
+            if self.waiting:
+                self.waiting = False
+                self.get_logger().info(f"{contract.MOTOR_TORQUE} stamped {stamp / 1e9:.6f} s "
+                                       "came: running again")
+                self.diagnostics.publish()
             torque = self.torques.pop(stamp)
             if k + 1 < n:
                 self.step(torque)
@@ -141,7 +207,9 @@ class RigSimNode(Node):
                 for s in arrived:
                     del self.torques[s]
             self.step(held)
-            self.publish_sample(start_ns + k * self.h_ns)
+            self.stamp = start_ns + k * self.h_ns
+            self.publish_sample(self.stamp)
+            self.diagnostics.tick()
         self.report(late_ticks, late_torques, k + 1)
         return 0
 
@@ -153,7 +221,7 @@ class RigSimNode(Node):
                  "latency_p50_ms": float(np.percentile(latency_ms, 50)) if latency_ms.size else None,
                  "latency_p99_ms": float(np.percentile(latency_ms, 99)) if latency_ms.size else None,
                  "latency_max_ms": float(latency_ms.max()) if latency_ms.size else None,
-                 "rejected_torques": self.rejected}
+                 "rejected_torques": self.rejections.total}
         self.get_logger().info("realtime run done: " + json.dumps(stats))
         if self.settings["report_path"]:
             with open(self.settings["report_path"], "w") as f:

@@ -7,3 +7,8 @@ smc_controller_node:
                                # realtime: from the first sample received
     expected_readers: "/rig/torque_command=1"  # TOPIC=N,...: readers each published topic needs before
                                # this node publishes on it (run_rig.sh counts its observers)
+    stale_samples: 5           # realtime: periods without a sample before the open-loop torque
+    resend_samples: 64         # lockstep: commands kept to resend to a restarted converter
+                               # (at least rig_sim_node's max_lead_samples)
+    reader_check_period_s: 0.05  # lockstep: how often to look for a new reader of commands
+    diagnostics_period_s: 1.0  # wall s between /diagnostics messages

@@ -5,9 +5,8 @@ gives the same run."""
 import subprocess
 
 import numpy as np
-from test_lockstep import COMPARED
 
-from graph_helpers import offline, run_rig
+from graph_helpers import COMPARED, offline, run_rig
 from helpers import ROOT
 from rig_core.bag import topic_table
 

@@ -7,17 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from graph_helpers import offline, run_rig, start_rig
-
-COMPARED = ("time_s", "theta_t_rad", "theta_b_rad", "omega_t_rad_s", "omega_b_rad_s",
-            "motor_torque_nm", "command_torque_nm")
-
-
-def assert_same_samples(graph, reference, tolerance=1e-9):
-    assert len(graph) == len(reference)
-    for column in COMPARED:
-        difference = np.max(np.abs(graph[column] - reference[column]))
-        assert difference <= tolerance, f"{column} differs by {difference}"
+from graph_helpers import COMPARED, assert_same_samples, offline, run_rig, start_rig
 
 
 @pytest.mark.parametrize("scenario", ["fig3", "fig4a", "fig8a"])

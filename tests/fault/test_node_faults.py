@@ -1,0 +1,147 @@
+"""Node faults: bad input on every subscribed topic, a node killed and restarted in
+lockstep, stale samples in realtime, a bad parameter file. Each injects the fault
+into a running graph and checks what the nodes did and that the run went on."""
+
+import math
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+
+from graph_helpers import assert_same_samples, offline, start_rig
+from rig_ros import contract
+
+FAR_STAMP_NS = 10_000 * 10**9  # far after any run: bad input must not meet real samples
+# fig8a with the SMC switched on late, so that a fault early in the run meets the
+# open-loop phase, where a restarted controller's fresh integrals change nothing
+LATE_ON = ("--set", "controller.on_intervals_s=[[50.0, .inf]]")
+
+
+class Injector:
+    """Publishes bad messages on the rig's topics from this test process."""
+
+    def __init__(self, domain_id):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node("fault_injector", context=self.context)
+        qos = contract.rig_qos()
+        self.pubs = {topic: self.node.create_publisher(kind, topic, qos) for topic, kind in [
+            (contract.ENCODERS, JointState), (contract.TORQUE_COMMAND, WrenchStamped),
+            (contract.MOTOR_TORQUE, WrenchStamped)]}
+
+    def wait_for_readers(self, timeout_s=60):
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if all(p.get_subscription_count() >= 1 for p in self.pubs.values()):
+                return True
+            time.sleep(0.05)
+        return False
+
+    def encoders(self, positions, velocities):
+        msg = JointState(name=contract.JOINTS[:len(positions)], position=positions,
+                         velocity=velocities)
+        msg.header.stamp = contract.to_stamp(FAR_STAMP_NS)
+        self.pubs[contract.ENCODERS].publish(msg)
+
+    def torque(self, topic, value):
+        self.pubs[topic].publish(contract.wrench_msg(FAR_STAMP_NS, value))
+
+    def close(self):
+        for publisher in self.pubs.values():
+            publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=5))
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_env):
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a")
+    injector = Injector(int(ros_env["ROS_DOMAIN_ID"]))
+    try:
+        assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
+        assert injector.wait_for_readers()
+        injector.encoders([math.nan, 0.0], [0.0, 0.0])          # non-finite
+        injector.encoders([0.0], [0.0])                         # malformed: one joint
+        injector.encoders([0.0, 0.0], [1e6, 0.0])               # implausible speed
+        injector.torque(contract.TORQUE_COMMAND, math.nan)
+        injector.torque(contract.TORQUE_COMMAND, 1e9)
+        injector.torque(contract.MOTOR_TORQUE, math.inf)
+        injector.torque(contract.MOTOR_TORQUE, -1e9)
+    finally:
+        injector.close()
+    assert run.wait() == 0, run.stderr  # the graph kept running to the end
+    reference, _ = offline(tmp_path, "fig8a")
+    assert_same_samples(run.samples, reference, tolerance=1e-12)  # and nothing changed
+    controller = run.log("smc_controller_node")
+    assert "rejected a non-finite sample" in controller
+    assert "answered with the last valid command" in controller
+    converter = run.log("actuator_node")
+    assert "/rig/torque_command: rejected a non-finite torque" in converter
+    assert "holding the last valid command" in converter
+    simulator = run.log("rig_sim_node")
+    assert "/rig/motor_torque: rejected a non-finite torque (inf)" in simulator
+    assert run.metrics["rejected_by_monitor"] >= 3
+    # (the rate limit of the logs lets the first of each burst through; the counts say all)
+    assert "so far" in controller and "so far" in simulator
+
+
+@pytest.mark.parametrize("node, resumed", [
+    ("smc_controller_node", ("rig_sim_node", "publishing again")),
+    ("actuator_node", ("smc_controller_node", "publishing the last")),
+])
+def test_a_killed_node_is_restarted_and_the_lockstep_run_resumes(tmp_path, ros_env, node,
+                                                                 resumed):
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LATE_ON, "--respawn")
+    assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
+    time.sleep(0.5)
+    pid = run.pid_of(node)
+    os.kill(pid, signal.SIGKILL)
+    assert run.wait() == 0, run.stderr
+    assert f"{node} exited 137; restarting it (--respawn)" in run.stderr
+    assert "waiting for /rig/motor_torque stamped" in run.log("rig_sim_node")  # it paused
+    assert resumed[1] in run.log(resumed[0])
+    paused_at = float(run.log("rig_sim_node").split("waiting for /rig/motor_torque stamped ")[1]
+                      .split()[0])
+    assert paused_at < 50.0  # in the open-loop phase, as intended
+    reference, _ = offline(tmp_path, "fig8a", *LATE_ON)
+    m = run.metrics
+    assert m["samples_received"] == m["commands_received"] == m["motor_torques_received"] == 6001
+    assert_same_samples(run.samples, reference, tolerance=1e-12)
+
+
+def test_stale_samples_make_the_realtime_controller_fall_back_and_resume(tmp_path, ros_env):
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", "--realtime", "--duration", "6",
+                    "--set", "controller.on_intervals_s=[[1.0, .inf]]")
+    assert run.wait_for_log("rig_sim_node", "realtime run:", timeout=90)
+    time.sleep(2.0)
+    simulator = run.pid_of("rig_sim_node")
+    os.kill(simulator, signal.SIGSTOP)  # the encoders go silent for 0.5 s
+    time.sleep(0.5)
+    os.kill(simulator, signal.SIGCONT)
+    assert run.wait() == 0, run.stderr
+    log = run.log("smc_controller_node")
+    assert "periods): commanding the open-loop torque 39.57 N m until samples return" in log
+    assert "samples are back: the SMC resumes with fresh integrals" in log
+    # one episode while the simulator was stopped (said once, not per period); another
+    # may begin when the run ends and the samples stop for good
+    assert log.count("samples are back") == 1
+    assert log.index("commanding the open-loop torque") < log.index("samples are back")
+
+
+def test_a_malformed_or_incomplete_parameter_file_stops_a_node_naming_it(tmp_path, ros_env):
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("rig_sim_node:\n  ros__parameters:\n    plant.J_t: [1,\n")
+    incomplete = tmp_path / "incomplete.yaml"
+    incomplete.write_text("/**:\n  ros__parameters:\n    plant.J_t:\n    plant.k_d: 10.0\n")
+    for path, words in [(broken, "not valid YAML"), (incomplete, "plant.J_t: no value")]:
+        result = subprocess.run(["ros2", "run", "rig_sim_node", "rig_sim_node", "--ros-args",
+                                 "--params-file", str(path)], env=ros_env, capture_output=True,
+                                text=True, timeout=60)
+        assert result.returncode == 2
+        assert words in result.stderr and str(path) in result.stderr
+        assert "Traceback" not in result.stderr
