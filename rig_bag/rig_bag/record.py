@@ -20,6 +20,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.parameter import Parameter
 
 from rig_core.bag import BagError, BagWriter, TopicInfo
+from rig_ros.diagnostics import Diagnostics
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import shutdown
 
@@ -27,6 +28,7 @@ from . import qos as bag_qos
 from .msgdefs import complete_definition
 
 DISCOVERY_PERIOD_S = 0.1
+DIAGNOSTICS_PERIOD_S = 1.0  # wall s between /diagnostics messages
 # CDR: a 4-byte encapsulation header, then a leading std_msgs/Header's stamp.
 STAMP = struct.Struct("<iI")
 
@@ -102,6 +104,7 @@ class Recorder(Node):
             split_duration_ns=int(args.max_duration * 1e9) if args.max_duration else None,
             split_size_bytes=args.max_size, custom_data=args.custom_data)
         self.inbox = Inbox(self)  # after use_sim_time: it takes over /clock too
+        self.diagnostics = Diagnostics(self, self.inbox, self.status, DIAGNOSTICS_PERIOD_S)
         self.clock_started = not args.use_sim_time
         if args.use_sim_time:
             self.inbox.tap("/clock", self.on_clock)
@@ -109,6 +112,11 @@ class Recorder(Node):
         self.before_clock = 0
         self.next_discovery = 0.0
         self.stopping = False
+
+    def status(self):
+        values = {"bag": self.args.output, "unflushed_messages": self.writer.unflushed,
+                  **{f"recorded {t.name}": t.message_count for t in self.writer.topics.values()}}
+        return "ok", "recording", values
 
     def wanted(self, topic):
         return self.args.all or topic in self.args.topics
@@ -161,6 +169,7 @@ class Recorder(Node):
                 self.discover()
             self.inbox.spin_once(DISCOVERY_PERIOD_S)
             self.writer.flush_if_due()
+            self.diagnostics.tick()
         while self.inbox.drain():  # everything that arrived before the signal
             pass
 

@@ -8,3 +8,4 @@ rig_monitor:
     metrics_path: ""           # write the metrics (JSON) here; also printed on stdout
     samples_path: ""           # write every sample (CSV) here
     grace_s: 1.0               # realtime: end this long (+ the converter delay) after the last sample
+    diagnostics_period_s: 1.0  # wall s between /diagnostics messages

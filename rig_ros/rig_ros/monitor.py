@@ -18,6 +18,7 @@ from rig_core import scenarios
 from rig_core.metrics import json_safe
 from rig_core.simulate import scenario_metrics
 from rig_ros import contract, parameters
+from rig_ros.diagnostics import Diagnostics
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
 
@@ -38,6 +39,8 @@ class RigMonitor(Node):
         self.first_stamp = 0 if self.settings["time_mode"] == "lockstep" else None
         self.counts = {"encoders": 0, "commands": 0, "motor": 0, "outside": 0, "rejected": 0}
         self.inbox = Inbox(self)
+        self.diagnostics = Diagnostics(self, self.inbox, self.status,
+                                       self.settings["diagnostics_period_s"])
         self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, qos)
         self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, qos)
         self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, self.on_motor, qos)
@@ -82,7 +85,12 @@ class RigMonitor(Node):
     def on_motor(self, msg):
         self.on_torque(msg, 6, "motor")
 
+    def status(self):
+        values = {"samples_expected": self.n, **{f"{k}_received": v for k, v in self.counts.items()}}
+        return ("warn" if self.counts["rejected"] else "ok"), "monitoring", values
+
     def complete(self):
+        self.diagnostics.tick()
         return min(self.counts["encoders"], self.counts["commands"], self.counts["motor"]) >= self.n
 
     def run(self):

@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
@@ -34,6 +35,18 @@ class Injector:
         self.pubs = {topic: self.node.create_publisher(kind, topic, qos) for topic, kind in [
             (contract.ENCODERS, JointState), (contract.TORQUE_COMMAND, WrenchStamped),
             (contract.MOTOR_TORQUE, WrenchStamped)]}
+        self.statuses = {}  # node name -> its latest DiagnosticStatus
+        self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self.on_status, 50)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def on_status(self, msg):
+        for status in msg.status:
+            self.statuses[status.name] = status
+
+    def spin_while(self, process):
+        while process.poll() is None:
+            self.executor.spin_once(timeout_sec=0.05)
 
     def wait_for_readers(self, timeout_s=60):
         end = time.monotonic() + timeout_s
@@ -72,9 +85,19 @@ def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_
         injector.torque(contract.TORQUE_COMMAND, 1e9)
         injector.torque(contract.MOTOR_TORQUE, math.inf)
         injector.torque(contract.MOTOR_TORQUE, -1e9)
+        injector.spin_while(run.process)
     finally:
         injector.close()
     assert run.wait() == 0, run.stderr  # the graph kept running to the end
+    # each node says on /diagnostics what it rejected
+    statuses = injector.statuses
+    values = {name: {kv.key: kv.value for kv in status.values}
+              for name, status in statuses.items()}
+    assert values["/smc_controller_node"]["rejected /rig/encoders"] == "3"
+    assert values["/actuator_node"]["rejected /rig/torque_command"] == "2"
+    assert int(values["/rig_sim_node"]["rejected /rig/motor_torque"]) >= 2
+    for name in ("/smc_controller_node", "/actuator_node", "/rig_sim_node"):
+        assert statuses[name].level == DiagnosticStatus.WARN
     reference, _ = offline(tmp_path, "fig8a")
     assert_same_samples(run.samples, reference, tolerance=1e-12)  # and nothing changed
     controller = run.log("smc_controller_node")
