@@ -31,7 +31,7 @@ from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import wait_for_all_readers, wait_for_writers
+from rig_ros.node_main import ReaderWatch, wait_for_all_readers, wait_for_writers
 
 from . import config as daq_config
 from .backends import DaqError, make_backend
@@ -160,21 +160,17 @@ class DaqBridgeNode(Node):
     def run_lockstep(self):
         n = self.params.n_samples
         self.get_logger().info(f"lockstep run: {n} samples at h = {self.h_s} s")
-        readers = self.encoders_pub.get_subscription_count()
+        new_readers = ReaderWatch(self.encoders_pub)
         for k in range(n):
             self.sample_stamp = stamp = k * self.h_ns
             sample = self.backend.read()
             self.publish_sample(stamp, sample)
 
             def ready(stamp=stamp, sample=sample):
-                # a restarted controller gets the sample it has to answer
-                nonlocal readers
-                now = self.encoders_pub.get_subscription_count()
-                if now > readers:
+                if new_readers.appeared():  # a restarted controller: the sample to answer
                     self.get_logger().warning(f"a new reader of {contract.ENCODERS}: publishing "
                                               f"the sample at {stamp / 1e9:.6f} s again")
                     self.publish_sample(stamp, sample)
-                readers = now
                 return stamp in self.commands
 
             def say(k=k, stamp=stamp):

@@ -47,14 +47,18 @@ class Diagnostics:
 
 class Rejections:
     """Counts bad input per topic and logs it, rate-limited, with what the node does
-    instead (``consequence``)."""
+    instead (``consequence``). The first rejection on a topic publishes the node's
+    /diagnostics at once (the node's ``diagnostics``, where it has one)."""
 
     def __init__(self, node):
         self.node = node
         self.counts = {}
 
     def __call__(self, topic, problem, consequence):
+        first = topic not in self.counts
         self.counts[topic] = self.counts.get(topic, 0) + 1
+        if first and getattr(self.node, "diagnostics", None) is not None:
+            self.node.diagnostics.publish()
         self.node.get_logger().error(
             f"{topic}: rejected {problem} ({self.counts[topic]} so far); {consequence}",
             throttle_duration_sec=REJECTION_LOG_PERIOD_S)

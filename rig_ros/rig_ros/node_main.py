@@ -49,6 +49,8 @@ def main(node_class, name):
     code = 0
     try:
         code = node.run() or 0
+        if getattr(node, "diagnostics", None) is not None:
+            node.diagnostics.publish()  # the final state, counts included
         flush(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -153,3 +155,23 @@ def wait_for_writers(node, subscription, count):
     """Block until ``count`` writers are matched to ``subscription``."""
     return _wait_for(node, count, subscription.get_publisher_count,
                      f"writer(s) of {subscription.topic_name}")
+
+
+class ReaderWatch:
+    """Notices a new reader of ``publisher`` (a node restarted mid-run): appeared() is
+    True when the count of matched readers grew since the last look. Looks at most
+    once per ``period_s`` of wall time (0: every call)."""
+
+    def __init__(self, publisher, period_s=0.0):
+        self.publisher, self.period_s = publisher, period_s
+        self.readers = publisher.get_subscription_count()
+        self.next_look_s = 0.0
+
+    def appeared(self):
+        now_s = time.monotonic()
+        if now_s < self.next_look_s:
+            return False
+        self.next_look_s = now_s + self.period_s
+        readers = self.publisher.get_subscription_count()
+        grew, self.readers = readers > self.readers, readers
+        return grew

@@ -27,7 +27,7 @@ from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import wait_for_all_readers, wait_for_writers
+from rig_ros.node_main import ReaderWatch, wait_for_all_readers, wait_for_writers
 
 PACKAGE = "rig_sim_node"
 
@@ -61,8 +61,6 @@ class RigSimNode(Node):
         self.recent = collections.deque(maxlen=self.settings["max_lead_samples"] + 2)
         self.stamp = 0            # the sample in progress (ns)
         self.waiting = False
-        self.readers = 0          # readers of /rig/encoders at the last look
-        self.next_reader_check_s = 0.0
         self.republished = 0
         # lockstep: the converter's torques run to the last command's stamp + its delay
         self.last_torque_stamp = ((self.params.n_samples - 1)
@@ -106,12 +104,7 @@ class RigSimNode(Node):
     def check_readers(self):
         """Lockstep, while waiting: a new reader of our samples (a restarted controller)
         gets again every sample whose torque has not come yet."""
-        now_s = time.monotonic()
-        if now_s < self.next_reader_check_s:
-            return
-        self.next_reader_check_s = now_s + self.settings["reader_check_period_s"]
-        readers = self.encoders_pub.get_subscription_count()
-        if readers > self.readers and self.recent:
+        if self.new_readers.appeared() and self.recent:
             delay_ns = self.params.converter_model().delay_samples * self.h_ns
             again = [(s, m) for s, m in self.recent if s > self.newest_torque - delay_ns] \
                 or [self.recent[-1]]
@@ -122,7 +115,6 @@ class RigSimNode(Node):
                 self.encoders_pub.publish(encoders)
                 self.bit_load_pub.publish(bit_load)
             self.republished += len(again)
-        self.readers = readers
         self.diagnostics.tick()
 
     def step(self, torque_nm):
@@ -139,7 +131,7 @@ class RigSimNode(Node):
         if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"])
                 and wait_for_writers(self, self.torque_sub, 1)):
             return 0
-        self.readers = self.encoders_pub.get_subscription_count()
+        self.new_readers = ReaderWatch(self.encoders_pub, self.settings["reader_check_period_s"])
         if self.settings["time_mode"] == "lockstep":
             return self.run_lockstep()
         return self.run_realtime()

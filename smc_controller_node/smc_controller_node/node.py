@@ -29,7 +29,7 @@ from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import wait_for_all_readers
+from rig_ros.node_main import ReaderWatch, wait_for_all_readers
 
 PACKAGE = "smc_controller_node"
 
@@ -58,8 +58,6 @@ class SmcControllerNode(Node):
                                        self.gains)
         self.lockstep = self.settings["time_mode"] == "lockstep"
         self.history = collections.deque(maxlen=self.settings["resend_samples"])
-        self.readers = 0
-        self.next_reader_check_s = 0.0
         self.samples = 0
         self.last_sample_s = None  # wall time of the last valid sample (realtime)
         self.stale = False
@@ -124,18 +122,12 @@ class SmcControllerNode(Node):
     def check_readers(self):
         """Lockstep: a new reader of our commands (a restarted converter) gets the recent
         ones again; what it missed while it was away would stall the loop."""
-        now_s = time.monotonic()
-        if now_s < self.next_reader_check_s:
-            return
-        self.next_reader_check_s = now_s + self.settings["reader_check_period_s"]
-        readers = self.command_pub.get_subscription_count()
-        if readers > self.readers and self.history:
+        if self.new_readers.appeared() and self.history:
             self.get_logger().warning(
                 f"a new reader of {contract.TORQUE_COMMAND}: publishing the last "
                 f"{len(self.history)} commands again")
             for command in self.history:
                 self.command_pub.publish(command)
-        self.readers = readers
 
     def check_stale(self):
         """Realtime: no sample for stale_samples periods -> the open-loop torque, each
@@ -162,7 +154,7 @@ class SmcControllerNode(Node):
         if not wait_for_all_readers(self, [self.command_pub, self.state_pub],
                                     self.settings["expected_readers"]):
             return 0
-        self.readers = self.command_pub.get_subscription_count()
+        self.new_readers = ReaderWatch(self.command_pub, self.settings["reader_check_period_s"])
         self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, self.qos)
         while self.inbox.ok():
             self.inbox.spin_once(self.h_s if not self.lockstep else WAIT_SLICE_S)
