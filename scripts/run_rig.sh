@@ -128,7 +128,9 @@ export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $$ % 100 + 1 ))}"
 # Fast DDS: send in the publishing thread (about half the hop latency of its default
 # asynchronous mode here); ignored by other middlewares.
 export RMW_FASTRTPS_PUBLICATION_MODE="${RMW_FASTRTPS_PUBLICATION_MODE:-SYNCHRONOUS}"
-# Fast DDS: a 2 s participant lease, so that a dead node is noticed (see the file)
+# Logs straight to the files (a node killed after a hang keeps what it said).
+export RCUTILS_LOGGING_BUFFERED_STREAM="${RCUTILS_LOGGING_BUFFERED_STREAM:-0}"
+# Fast DDS: a 5 s participant lease, so that a dead node is noticed (see the file)
 rig_ros_share=$(python3 -c 'from ament_index_python.packages import get_package_share_directory as d
 print(d("rig_ros"))' 2>/dev/null) || die "rig_ros is not built: run 'make setup'"
 export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$rig_ros_share/config/fastdds.xml}"

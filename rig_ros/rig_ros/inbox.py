@@ -13,6 +13,7 @@ refuses the executor).
 import threading
 import time
 
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -32,6 +33,45 @@ class _InboxGroup(CallbackGroup):
 
     def ending_execution(self, entity):
         pass
+
+
+class _Publisher:
+    """A publisher whose publish() waits while the middleware cannot take the message.
+
+    A reliable keep-all writer keeps every message until each matched reader has
+    acknowledged it; a reader whose node died without saying goodbye stays matched
+    until its participant lease runs out, and the writer's history can fill before
+    that ("cannot publish data"). Then publish() retries every RETRY_PERIOD_S, saying
+    so once, until the dead reader is dropped (or the node is stopped)."""
+
+    RETRY_PERIOD_S = 0.01
+
+    def __init__(self, publisher, inbox):
+        self._publisher, self._inbox = publisher, inbox
+
+    def publish(self, msg):
+        try:
+            self._publisher.publish(msg)
+            return
+        except RCLError as exc:
+            problem = exc
+        logger = self._inbox._node.get_logger()
+        logger.warning(f"{self._publisher.topic_name}: cannot publish now ({problem}); a reader "
+                       "that stopped answering holds the history until its lease runs out: "
+                       "retrying")
+        started = time.monotonic()
+        while self._inbox.ok():
+            time.sleep(self.RETRY_PERIOD_S)
+            try:
+                self._publisher.publish(msg)
+            except RCLError:
+                continue
+            logger.info(f"{self._publisher.topic_name}: publishing again after "
+                        f"{time.monotonic() - started:.1f} s")
+            return
+
+    def __getattr__(self, name):  # everything else is the publisher's
+        return getattr(self._publisher, name)
 
 
 class Inbox:
@@ -55,8 +95,10 @@ class Inbox:
 
     def publisher(self, msg_type, topic, qos):
         """Create a publisher whose QoS-event handlers the executor leaves alone
-        (waiting on them woke the service thread at every publish)."""
-        return self._node.create_publisher(msg_type, topic, qos, callback_group=self._group)
+        (waiting on them woke the service thread at every publish), and whose publish()
+        waits out a full history (see _Publisher)."""
+        return _Publisher(self._node.create_publisher(msg_type, topic, qos,
+                                                      callback_group=self._group), self)
 
     def subscribe(self, msg_type, topic, handler, qos, raw=False):
         """Create a subscription whose messages go to handler(msg), in order

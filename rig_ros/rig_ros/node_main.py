@@ -103,9 +103,13 @@ def shutdown():
 
 
 def flush(node):
-    """Wait until every reader has acknowledged every message of every publisher."""
+    """Wait until every reader has acknowledged every message of every publisher, for
+    ACK_TIMEOUT_S in all (a reader that is going away at the same time may never
+    answer; run_rig.sh kills a node that takes over 15 s to stop)."""
+    deadline = time.monotonic() + ACK_TIMEOUT_S
     for publisher in node.publishers:
-        if not publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+        left_s = max(0.0, deadline - time.monotonic())
+        if not publisher.wait_for_all_acked(Duration(nanoseconds=int(left_s * 1e9))):
             node.get_logger().warning(f"{publisher.topic_name}: not every reader acknowledged "
                                       f"every message within {ACK_TIMEOUT_S} s")
 
