@@ -327,7 +327,8 @@ class FileStream:
                 if isinstance(record, Chunk):
                     try:
                         inner = breakup_chunk(record, validate_crc=True)
-                    except STREAM_ERRORS as exc:
+                    except Exception as exc:  # noqa: BLE001 - zstd, lz4, CRC, record parsing:
+                        # whatever the damage, this chunk is lost and the next one may be fine
                         self.chunks_skipped += 1
                         self.problems.append(
                             f"{self.path.name}: a corrupted chunk skipped (log times "

@@ -115,7 +115,12 @@ def test_a_corrupted_chunk_is_skipped_and_the_rest_is_used(good_bag, tmp_path):
     lost = {}
 
     def corrupt(mcap):
-        index = chunks(mcap)[2]
+        # a chunk in the middle that spans some log time and has a later one after it
+        # (how the recorder's chunks fall depends on the run's timing)
+        indexes = chunks(mcap)
+        followed = [c for c in indexes[1:-1]
+                    if any(later.message_start_time > c.message_end_time for later in indexes)]
+        index = max(followed, key=lambda c: c.message_end_time - c.message_start_time)
         lost["span"] = (index.message_start_time, index.message_end_time)
         with open(mcap, "r+b") as f:  # scribble over the middle of its compressed records
             f.seek(index.chunk_start_offset + index.chunk_length // 2)
