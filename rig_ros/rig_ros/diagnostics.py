@@ -5,9 +5,10 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+from .contract import DIAGNOSTICS
+
 LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
           "error": DiagnosticStatus.ERROR, "stale": DiagnosticStatus.STALE}
-TOPIC = "/diagnostics"
 DEPTH = 10
 # Rejections are logged at most this often (each says how many so far).
 REJECTION_LOG_PERIOD_S = 1.0
@@ -32,7 +33,7 @@ class Diagnostics:
     def __init__(self, node, inbox, status, period_s=1.0, hardware_id=""):
         self.node, self.status, self.period_s = node, status, period_s
         self.hardware_id = hardware_id
-        self.publisher = inbox.publisher(DiagnosticArray, TOPIC, DEPTH)
+        self.publisher = inbox.publisher(DiagnosticArray, DIAGNOSTICS, DEPTH)
         self.due_s = 0.0
 
     def tick(self):

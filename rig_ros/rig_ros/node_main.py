@@ -12,7 +12,7 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
-from rig_core.params import ParameterError
+from rig_core.params import ParameterError, flatten
 
 # Wall-clock seconds before a node says what it is waiting for.
 PATIENCE_S = 5.0
@@ -78,19 +78,10 @@ def check_params_files(argv):
             if not isinstance(parameters, dict):
                 raise ParameterError(f"--params-file {path}: {node_name} has no ros__parameters "
                                      "mapping")
-            for key, value in _leaves(parameters):
+            for key, value in flatten(parameters).items():
                 if value is None:
                     raise ParameterError(f"{key}: no value (in --params-file {path}, "
                                          f"{node_name})")
-
-
-def _leaves(tree, prefix=""):
-    for key, value in tree.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            yield from _leaves(value, name + ".")
-        else:
-            yield name, value
 
 
 def shutdown():

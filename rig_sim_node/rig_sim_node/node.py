@@ -42,6 +42,7 @@ class RigSimNode(Node):
         self.h_ns = contract.sample_period_ns(self.h_s)
         self.plant, self.bit = self.params.plant_model(), self.params.bit_model()
         self.substeps = self.params.substeps
+        self.delay_samples = self.params.converter_model().delay_samples
         self.state = rest_state()
         self.step(0.0)  # load the compiled kernels now, not at the first sample
         torque_on_bit(self.state, self.plant, self.bit)
@@ -64,7 +65,7 @@ class RigSimNode(Node):
         self.republished = 0
         # lockstep: the converter's torques run to the last command's stamp + its delay
         self.last_torque_stamp = ((self.params.n_samples - 1)
-                                  + self.params.converter_model().delay_samples) * self.h_ns
+                                  + self.delay_samples) * self.h_ns
 
     def status(self):
         waiting = f"waiting for {contract.MOTOR_TORQUE} stamped {self.stamp / 1e9:.6f} s"
@@ -105,7 +106,7 @@ class RigSimNode(Node):
         """Lockstep, while waiting: a new reader of our samples (a restarted controller)
         gets again every sample whose torque has not come yet."""
         if self.new_readers.appeared() and self.recent:
-            delay_ns = self.params.converter_model().delay_samples * self.h_ns
+            delay_ns = self.delay_samples * self.h_ns
             again = [(s, m) for s, m in self.recent if s > self.newest_torque - delay_ns] \
                 or [self.recent[-1]]
             self.get_logger().warning(
@@ -144,7 +145,7 @@ class RigSimNode(Node):
         # the loop until its reliable repair: keep the lead to max_lead_samples. The
         # torque stamped t + tau means that the command for t has been made.
         lead_ns = (self.settings["max_lead_samples"]
-                   - self.params.converter_model().delay_samples) * self.h_ns
+                   - self.delay_samples) * self.h_ns
         for k in range(n):
             self.stamp = stamp = k * self.h_ns
             self.publish_sample(stamp)

@@ -53,9 +53,10 @@ class SmcControllerNode(Node):
         self.scheduled = None   # what the schedule said at the last sample
         self.requested = None   # from ~/enable, applied at the next sample
         self.first_stamp = None
-        # before any valid sample, a rejected one is answered with the open-loop torque
-        _, self.last_output = smc_step(initial_state(), False, 0.0, 0.0, 0.0, self.h_s,
-                                       self.gains)
+        # the output while off: the answer to a rejected sample before any valid one,
+        # and the stale-input fallback
+        _, self.open_loop = smc_step(initial_state(), False, 0.0, 0.0, 0.0, self.h_s, self.gains)
+        self.last_output = self.open_loop
         self.lockstep = self.settings["time_mode"] == "lockstep"
         self.history = collections.deque(maxlen=self.settings["resend_samples"])
         self.samples = 0
@@ -145,8 +146,7 @@ class SmcControllerNode(Node):
                 f"({self.settings['stale_samples']} periods): commanding the open-loop torque "
                 f"{self.params.controller.open_loop_torque_nm} N m until samples return")
             self.diagnostics.publish()
-        _, off = smc_step(initial_state(), False, 0.0, 0.0, 0.0, self.h_s, self.gains)
-        self.publish(self.get_clock().now().nanoseconds, off)
+        self.publish(self.get_clock().now().nanoseconds, self.open_loop)
         self.last_sample_s += self.h_s  # once per period
 
     def run(self):
