@@ -179,6 +179,10 @@ start() {  # start NAME PACKAGE EXECUTABLE [ros args...], in its own process gro
   pid[$name]=$!
 }
 respawnable() { [ $respawn = 1 ] && { [ "$1" = smc_controller_node ] || [ "$1" = actuator_node ]; }; }
+# With the observer the controller reads /rig/motor_torque too, and publishes
+# /rig/bit_estimate.
+observer=0
+grep -q "controller.bit_speed_source: observer" "$run_dir/params.yaml" && observer=1
 # Readers each topic must have before its publisher starts: its consumer in the loop,
 # rig_monitor, the recorder; /clock also feeds the sim time of three nodes.
 observers=1
@@ -190,6 +194,7 @@ if [ -n "$bag" ]; then
   topics=(/rig/encoders /rig/bit_load /rig/torque_command /rig/motor_torque
           /rig/controller_state)
   [ "$plant" = daq ] && topics+=(/diagnostics)  # the bridge's watchdog and limits
+  [ $observer = 1 ] && topics+=(/rig/bit_estimate)
   record_args=(-o "$bag" --custom "scenario=$scenario" --custom "time_mode=$mode"
                --custom "revision=$revision" --custom-file "parameters=$run_dir/params.yaml")
   # lockstep: log times are sim time, so that a replay runs at the rig's own pace
@@ -204,8 +209,9 @@ fi
 # torque but the observers, and /clock has one reader fewer)
 in_loop=1; [ "$plant" = daq ] && in_loop=0
 readers="/rig/encoders=$((1 + observers)),/rig/torque_command=$((1 + observers))"
-readers+=",/rig/motor_torque=$((in_loop + observers)),/rig/bit_load=$((observers - 1))"
+readers+=",/rig/motor_torque=$((in_loop + observer + observers)),/rig/bit_load=$((observers - 1))"
 readers+=",/rig/controller_state=$((observers - 1)),/clock=$((2 + in_loop + observers - 1))"
+readers+=",/rig/bit_estimate=$((observers - 1))"
 start rig_monitor rig_ros rig_monitor -p "scenario:=$scenario" \
   -p "metrics_path:=$run_dir/metrics.json" -p "samples_path:=$run_dir/samples.csv"
 if [ "$plant" = sim ]; then

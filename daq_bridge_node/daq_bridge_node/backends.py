@@ -20,7 +20,7 @@ from typing import NamedTuple, Optional
 
 from rig_core.actuator import converter_output, converter_step, new_delay_line
 from rig_core.plant import plant_step, rest_state, torque_on_bit
-from rig_core.sensors import counts_to_angle_rad, difference_velocity, linear
+from rig_core.sensors import Instruments, counts_to_angle_rad, difference_velocity, linear
 
 
 class DaqError(RuntimeError):
@@ -50,7 +50,8 @@ class ModelBackend:
     the converter applied in it: the oldest command in its delay line (the last value
     written each sample enters the line), floored and capped. That is the offline
     simulator's loop, so a lockstep run gives its samples exactly. realtime=True paces
-    read() on the wall clock, like a hardware sample clock.
+    read() on the wall clock, like a hardware sample clock. The samples are what the
+    instruments read (rig_core.sensors, sensors.model: exact, or the DAQ's counts).
     """
 
     name = "model"
@@ -66,6 +67,7 @@ class ModelBackend:
 
     def open(self, write_safe=True):
         self.state = rest_state()
+        self.instruments = Instruments(self.params)
         # The converter holds the open-loop torque until the first command is tau old.
         self.delay_line = new_delay_line(self.converter, self.params.controller.open_loop_torque_nm)
         self.head = 0
@@ -91,9 +93,9 @@ class ModelBackend:
             if wait_s > 0:
                 time.sleep(wait_s)
         self.samples_read += 1
-        s = self.state
-        return Sample(s.theta_t, s.theta_b, s.omega_t, s.omega_b, self.params.bit.W_b,
-                      torque_on_bit(s, self.plant, self.bit))
+        theta_t, theta_b, omega_t, omega_b, weight_n, torque_nm = self.instruments.read(
+            self.state, torque_on_bit(self.state, self.plant, self.bit), self.params.bit.W_b)
+        return Sample(theta_t, theta_b, omega_t, omega_b, weight_n, torque_nm)
 
     def write(self, torque_nm):
         self.command_nm = torque_nm

@@ -109,7 +109,8 @@ class DaqBridgeNode(Node):
     def publish_sample(self, stamp_ns, sample):
         if self.clock_pub is not None:
             self.clock_pub.publish(Clock(clock=contract.to_stamp(stamp_ns)))
-        self.encoders_pub.publish(contract.encoders_msg(stamp_ns, sample))
+        self.encoders_pub.publish(contract.encoders_msg(
+            stamp_ns, sample.theta_t, sample.theta_b, sample.omega_t, sample.omega_b))
         self.bit_load_pub.publish(contract.wrench_msg(stamp_ns, sample.torque_on_bit_nm,
                                                       sample.weight_on_bit_n))
         self.samples += 1

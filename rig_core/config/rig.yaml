@@ -44,6 +44,43 @@ controller:
   eps_Jt: 2.0           # kg m^2     bound on |J_t^ - J_t|                 paper, Table 1
   open_loop_torque_nm: 39.57  # N m  output while off                      paper, Fig. 3
   on_intervals_s: [[30.0, .inf]]  # s  [on, off] pairs (or a flat list on1, off1, ...)
+  # Beyond the paper (issue 7). mode: smc = the paper's controller on the latest
+  # sample; predictive = the same SMC on the state predicted tau ahead from the
+  # controller's model and its own commands still in the converter's delay line, with
+  # the prediction error seen now added back (Smith-type correction), see
+  # rig_core/predictor.py. bit_speed_source: encoder = the bit encoder gives w_b and
+  # th_t - th_b; observer = rig_core/observer.py estimates them from the top encoder
+  # and the motor torque.
+  mode: smc                 # -    smc | predictive                          model spec
+  bit_speed_source: encoder # -    encoder | observer                        model spec
+  # The predictor's and observer's model of what Table 1 does not estimate;
+  # null = the plant's own value (dial in model error by setting them).
+  J_b_hat: null             # kg m^2       estimate of plant.J_b
+  mu_s_hat: null            # -            estimate of bit.mu_s
+  mu_k_hat: null            # -            estimate of bit.mu_k
+  d_c_hat: null             # s/(rad m)    estimate of bit.d_c
+  mu_str_hat: null          # s/(rad m^2)  estimate of bit.mu_str
+
+# Tuning of the bit-speed observer (a steady-state Kalman filter on the controller's
+# two-disk model with the torque on bit as a random walk): the noise levels it is
+# designed for. Model spec choices, not rig properties.
+observer:
+  angle_noise_rad: 0.0009       # rad  top encoder angle noise: 2 pi / 2000 / sqrt(12)
+  top_torque_noise_nm: 2.0      # N m  unmodelled torque on the top disk, per sample
+  bit_torque_step_nm: 0.1       # N m  change of the torque on bit per sample
+
+# What the instruments make of the motion. ideal (the default, and the paper's
+# figures): the topics carry the exact states. daq: encoders count (500 pulses per
+# revolution, X4), the velocity is the difference of counts over a window, and the
+# load cell (/rig/bit_load) is noisy - what the rig's DAQ gives (daq_bridge_node).
+sensors:
+  model: ideal                  # -        ideal | daq                     model spec
+  encoder_pulses_per_rev: 500   # 1/rev    both encoders                   rig (daq.yaml)
+  encoder_decoding: X4          # -        X1 | X2 | X4                    rig (daq.yaml)
+  velocity_window_samples: 1    # samples  backward difference over 1 period (0.31 rad/s per count)
+  load_cell_torque_noise_nm: 0.5  # N m    std of the TOB reading          model spec
+  load_cell_force_noise_n: 10.0   # N      std of the WOB reading          model spec
+  noise_seed: 1                 # -        seed of the load-cell noise
 
 run:
   sample_period_s: 0.01  # s  controller / converter / sensor sample period h

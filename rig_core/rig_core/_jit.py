@@ -6,7 +6,24 @@ install); with ``RIG_CORE_NO_JIT=1`` or without numba the very same functions ru
 Python, which is slow but handy for debugging and coverage.
 """
 
+import hashlib
 import os
+from pathlib import Path
+
+
+def _cache_dir():
+    """numba's on-disk cache checks only the source file of each compiled function, not
+    those of the kernels it calls (a kernel of plant.py inlined into simulate.py's
+    loop stays stale after plant.py changes). So the cache lives in a folder named
+    after a hash of every source of this package: any change starts a fresh one."""
+    sources = sorted(Path(__file__).resolve().parent.glob("*.py"))
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
+    base = os.environ.get("RIG_CORE_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "rig_core", "numba")
+    return os.path.join(base, digest)
+
+
+os.environ["NUMBA_CACHE_DIR"] = _cache_dir()
 
 JIT_DISABLED_BY_ENV = os.environ.get("RIG_CORE_NO_JIT", "") not in ("", "0")
 

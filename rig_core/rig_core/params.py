@@ -52,6 +52,40 @@ def _optional_non_negative(value):
     return None if value is None or value >= 0 else "must be >= 0 or null (none)"
 
 
+def _optional_positive(value):
+    return None if value is None or value > 0 else "must be > 0 or null (the plant's value)"
+
+
+def _optional_non_negative_hat(value):
+    return None if value is None or value >= 0 else "must be >= 0 or null (the plant's value)"
+
+
+def _whole_positive(value):
+    return None if value >= 1 and value == int(value) else "must be a whole number >= 1"
+
+
+def _whole_non_negative(value):
+    return None if value >= 0 and value == int(value) else "must be a whole number >= 0"
+
+
+def _choice(*options):
+    """A check that the value is one of ``options`` (strings)."""
+    def check(value):
+        return None if value in options else "must be one of " + ", ".join(options)
+    check.options = options
+    return check
+
+
+CONTROLLER_MODES = ("smc", "predictive")
+BIT_SPEED_SOURCES = ("encoder", "observer")
+SENSOR_MODELS = ("ideal", "daq")
+DECODINGS = ("X1", "X2", "X4")
+# Estimates that default (null) to the plant's value of the same name.
+SAME_AS_PLANT = {"controller.J_b_hat": "plant.J_b", "controller.mu_s_hat": "bit.mu_s",
+                 "controller.mu_k_hat": "bit.mu_k", "controller.d_c_hat": "bit.d_c",
+                 "controller.mu_str_hat": "bit.mu_str"}
+
+
 def _intervals(value):
     for on, off in value:
         if not (0.0 <= on < off):
@@ -108,6 +142,54 @@ class ControllerParams:
     eps_Jt: float = _param("kg m^2", _non_negative, "bound on |J_t^ - J_t|")
     open_loop_torque_nm: float = _param("N m", _finite, "torque commanded while the SMC is off")
     on_intervals_s: tuple = _param("s", _intervals, "[on, off] pairs when the SMC is on")
+    mode: str = _param("-", _choice(*CONTROLLER_MODES),
+                       "smc: the paper's SMC on the latest sample; predictive: on the state "
+                       "predicted one converter delay ahead", SPEC)
+    bit_speed_source: str = _param("-", _choice(*BIT_SPEED_SOURCES),
+                                   "where w_b and th_t - th_b come from: the bit encoder or the "
+                                   "observer (top encoder + motor torque)", SPEC)
+    J_b_hat: float = _param("kg m^2", _optional_positive,
+                            "predictor/observer estimate of J_b (null: plant.J_b)", SPEC)
+    mu_s_hat: float = _param("-", _optional_non_negative_hat,
+                             "predictor estimate of mu_s (null: bit.mu_s)", SPEC)
+    mu_k_hat: float = _param("-", _optional_non_negative_hat,
+                             "predictor estimate of mu_k (null: bit.mu_k)", SPEC)
+    d_c_hat: float = _param("s/(rad m)", _optional_non_negative_hat,
+                            "predictor estimate of d_c (null: bit.d_c)", SPEC)
+    mu_str_hat: float = _param("s/(rad m^2)", _optional_non_negative_hat,
+                               "predictor estimate of mu_str (null: bit.mu_str)", SPEC)
+
+
+@dataclass(frozen=True)
+class ObserverParams:
+    """Kalman gains of the bit-speed observer (see rig_core.observer): the noise levels
+    it is tuned for, not properties of the rig."""
+
+    angle_noise_rad: float = _param("rad", _positive, "std of the top encoder's angle "
+                                    "(quantisation 2 pi / counts: resolution / sqrt 12)", SPEC)
+    top_torque_noise_nm: float = _param("N m", _positive, "std of the unmodelled torque on the "
+                                        "top disk, per sample", SPEC)
+    bit_torque_step_nm: float = _param("N m", _positive, "std of the change of the torque on "
+                                       "bit per sample (its random-walk model)", SPEC)
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """What the rig's instruments make of the motion (off, ``ideal``, by default)."""
+
+    model: str = _param("-", _choice(*SENSOR_MODELS), "ideal: exact states on the topics; daq: "
+                        "encoder counts, velocity from counts, load-cell noise", SPEC)
+    encoder_pulses_per_rev: float = _param("1/rev", _whole_positive, "pulses (lines) per "
+                                           "revolution of both encoders", SPEC)
+    encoder_decoding: str = _param("-", _choice(*DECODINGS), "quadrature decoding (X4: four "
+                                   "counts per pulse)", SPEC)
+    velocity_window_samples: float = _param("samples", _whole_positive, "velocity = difference "
+                                            "of the counts over this many sample periods", SPEC)
+    load_cell_torque_noise_nm: float = _param("N m", _non_negative, "std of the load cell's "
+                                              "torque-on-bit noise", SPEC)
+    load_cell_force_noise_n: float = _param("N", _non_negative, "std of the load cell's "
+                                            "weight-on-bit noise", SPEC)
+    noise_seed: float = _param("-", _whole_non_negative, "seed of the load-cell noise", SPEC)
 
 
 @dataclass(frozen=True)
@@ -130,7 +212,8 @@ class LimitsParams:
 
 
 SECTIONS = {"plant": PlantParams, "bit": BitParams, "actuator": ActuatorParams,
-            "controller": ControllerParams, "run": RunParams, "limits": LimitsParams}
+            "controller": ControllerParams, "observer": ObserverParams,
+            "sensors": SensorParams, "run": RunParams, "limits": LimitsParams}
 
 
 @dataclass(frozen=True)
@@ -139,6 +222,8 @@ class RigParams:
     bit: BitParams
     actuator: ActuatorParams
     controller: ControllerParams
+    observer: ObserverParams
+    sensors: SensorParams
     run: RunParams
     limits: LimitsParams
 
@@ -151,8 +236,27 @@ class RigParams:
 
     def smc_gains(self):
         c = dataclasses.asdict(self.controller)
-        c.pop("on_intervals_s")
-        return SmcGains(**c)
+        return SmcGains(**{f: c[f] for f in SmcGains._fields})
+
+    def estimate(self, key):
+        """An estimate of the controller (``controller.J_b_hat``, ...): its value, or
+        the plant's where it is null."""
+        value = self.flat()[key]
+        if value is None and key in SAME_AS_PLANT:
+            return self.flat()[SAME_AS_PLANT[key]]
+        return value
+
+    def predictor_plant_model(self):
+        """The two-disk model the controller believes in: its Table 1 estimates."""
+        c = self.controller
+        return PlantModel(J_t=c.J_t_hat, J_b=self.estimate("controller.J_b_hat"), c_t=c.c_t_hat,
+                          c_d=c.c_d_hat, k_d=c.k_d_hat)
+
+    def predictor_bit_model(self):
+        """The torque on bit the predictor assumes (W_b and R as measured)."""
+        return bit_model(W_b=self.bit.W_b, R=self.bit.R,
+                         **{k: self.estimate(f"controller.{k}_hat")
+                            for k in ("mu_s", "mu_k", "d_c", "mu_str")})
 
     def converter_model(self):
         a = self.actuator
@@ -265,8 +369,10 @@ def from_flat(flat):
             check = f.metadata["check"]
             if check is _intervals:
                 value = _to_intervals(key, raw)
+            elif hasattr(check, "options"):
+                value = raw
             else:
-                value = _to_number(key, raw, optional=check is _optional_non_negative)
+                value = _to_number(key, raw, optional=check in OPTIONAL_CHECKS)
             problem = check(value)
             if problem:
                 raise _error(key, raw, problem)
@@ -275,6 +381,9 @@ def from_flat(flat):
     params = RigParams(**sections)
     _check_consistency(params)
     return params
+
+
+OPTIONAL_CHECKS = (_optional_non_negative, _optional_positive, _optional_non_negative_hat)
 
 
 def _check_consistency(p):
@@ -318,18 +427,24 @@ def flatten(tree, prefix=""):
 # limit is -.inf / .inf (or NOT_SET), and the on/off intervals are the flat list
 # [on1, off1, on2, off2, ...], whose empty form ROS reads as NOT_SET (None).
 ROS_NO_LIMIT = {"actuator.min_torque_nm": -math.inf, "actuator.max_torque_nm": math.inf}
+# ... and an estimate that is the plant's own value (null) is NaN.
+ROS_NULL = {**ROS_NO_LIMIT, **{key: math.nan for key in SAME_AS_PLANT}}
 
 
 def to_ros_value(key, value):
     """A parameter value in the form a ROS parameter can hold (None = NOT_SET)."""
     if key == "controller.on_intervals_s":
         return [float(t) for pair in value for t in pair] or None
+    if isinstance(value, str):
+        return value
     return None if value is None else float(value)
 
 
 def from_ros_value(key, value):
     """A ROS parameter value in the form the loader takes."""
     if key in ROS_NO_LIMIT and value == ROS_NO_LIMIT[key]:
+        return None
+    if key in SAME_AS_PLANT and isinstance(value, float) and math.isnan(value):
         return None
     if key == "controller.on_intervals_s" and value is None:
         return []
@@ -342,7 +457,7 @@ def ros_parameter_file(params, node_settings=None):
     for key, value in params.flat().items():
         value = to_ros_value(key, value)
         if value is None:
-            value = ROS_NO_LIMIT.get(key, [])
+            value = ROS_NULL.get(key, [])
         flat[key] = value
     tree = {"/**": {"ros__parameters": {**flat, **(node_settings or {})}}}
     return yaml.safe_dump(tree, sort_keys=False)

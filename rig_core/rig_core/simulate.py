@@ -1,9 +1,12 @@
 """Offline sampled-data loop: sensor sample -> controller -> converter -> plant.
 
-Each sample k at t_k = k h: the controller computes T_c from the sample, the
-converter turns it into the applied torque T_t, and the plant integrates over
-[t_k, t_k + h] with T_t held. The node graph runs exactly these steps, one node
-each, so both give the same samples.
+Each sample k at t_k = k h: the sensors read the state (exactly, or as the rig's DAQ
+would: ``sensors.model``), the controller computes T_c from that sample (and, with
+the observer, the torque applied over the last period), the converter turns it into
+the applied torque T_t, and the plant integrates over [t_k, t_k + h] with T_t held.
+The node graph runs exactly these steps, one node each, so both give the same
+samples. The state columns are the plant's true state; the observer's estimates are
+computed in every run (whether or not the controller uses them).
 """
 
 import math
@@ -14,8 +17,9 @@ import numpy as np
 
 from ._jit import njit
 from .actuator import converter_step, new_delay_line
+from .control import control_config, control_step, new_memory
 from .controller import initial_state as controller_initial_state
-from .controller import smc_step
+from .sensors import encoder_model, measure_encoders, new_angle_history
 from .metrics import run_metrics
 from .plant import plant_step, rest_state, torque_on_bit
 from . import scenarios as rig_scenarios
@@ -23,7 +27,8 @@ from . import scenarios as rig_scenarios
 # Columns of the kernel's output, in order.
 COLUMNS = ("time_s", "theta_t_rad", "theta_b_rad", "omega_t_rad_s", "omega_b_rad_s",
            "bit_torque_nm", "command_torque_nm", "motor_torque_nm", "controller_on",
-           "surface_rad_s", "equivalent_torque_nm", "switching_torque_nm", "mode")
+           "surface_rad_s", "equivalent_torque_nm", "switching_torque_nm", "mode",
+           "twist_estimate_rad", "omega_b_estimate_rad_s")
 
 
 @dataclass
@@ -43,6 +48,8 @@ class Trajectory:
     equivalent_torque_nm: np.ndarray
     switching_torque_nm: np.ndarray
     mode: np.ndarray
+    twist_estimate_rad: np.ndarray      # the observer's th_t - th_b
+    omega_b_estimate_rad_s: np.ndarray  # the observer's w_b
 
     @property
     def twist_rad(self):
@@ -74,13 +81,17 @@ def schedule_mask(on_intervals_s, sample_period_s, n_samples):
 
 
 @njit
-def _loop(state, ctrl, on_mask, delay_line, sample_period_s, substeps, plant, bit, gains,
-          converter, out):
+def _loop(state, ctrl, on_mask, delay_line, sample_period_s, substeps, plant, bit, control,
+          memory, converter, encoders, angle_history, out):
     head = 0
     n = on_mask.shape[0]
+    applied = 0.0  # (the observer takes none at the first sample)
     for k in range(n):
-        ctrl, command = smc_step(ctrl, on_mask[k], state.omega_t, state.theta_t - state.theta_b,
-                                 state.omega_b, sample_period_s, gains)
+        theta_t, theta_b, omega_t, omega_b = measure_encoders(
+            state.theta_t, state.theta_b, state.omega_t, state.omega_b, angle_history, k,
+            encoders, sample_period_s)
+        ctrl, command, _, _ = control_step(ctrl, on_mask[k], theta_t, theta_b, omega_t, omega_b,
+                                           applied, control, memory)
         applied, head = converter_step(delay_line, head, command.torque_nm, converter)
         out[k, 0] = k * sample_period_s
         out[k, 1] = state.theta_t
@@ -95,6 +106,8 @@ def _loop(state, ctrl, on_mask, delay_line, sample_period_s, substeps, plant, bi
         out[k, 10] = command.equivalent_nm
         out[k, 11] = command.switching_nm
         out[k, 12] = state.mode
+        out[k, 13] = memory.estimate[2]
+        out[k, 14] = memory.estimate[3]
         if k + 1 < n:
             state = plant_step(state, applied, sample_period_s, substeps, plant, bit)
     return state
@@ -106,11 +119,13 @@ def simulate(params):
     n = params.n_samples
     converter = params.converter_model()
     out = np.empty((n, len(COLUMNS)))
+    control = control_config(params)
+    encoders = encoder_model(params)
     _loop(rest_state(), controller_initial_state(),
           schedule_mask(params.controller.on_intervals_s, h, n),
           new_delay_line(converter, params.controller.open_loop_torque_nm),
-          h, params.substeps, params.plant_model(), params.bit_model(), params.smc_gains(),
-          converter, out)
+          h, params.substeps, params.plant_model(), params.bit_model(), control,
+          new_memory(control), converter, encoders, new_angle_history(encoders), out)
     return Trajectory(*(out[:, i].copy() for i in range(len(COLUMNS))))
 
 

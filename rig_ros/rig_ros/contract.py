@@ -9,6 +9,11 @@ by the DAQ bridge: names, types, QoS, stamps and message conversion.
 | /rig/torque_command    | geometry_msgs/WrenchStamped   | torque.z T_c (N m), from the controller  |
 | /rig/motor_torque      | geometry_msgs/WrenchStamped   | torque.z T_t (N m), applied by the motor |
 | /rig/controller_state  | sensor_msgs/JointState        | the SMC's internals, see CONTROLLER_STATE|
+| /rig/bit_estimate      | sensor_msgs/JointState        | the observer's, with                     |
+|                        |                               | controller.bit_speed_source = observer:  |
+|                        |                               | [twist, bit]: position (x2^, th_b^) rad, |
+|                        |                               | velocity (w_t^ - w_b^, w_b^) rad/s,      |
+|                        |                               | effort (0, T_b^ torque on bit) N m       |
 | /clock                 | rosgraph_msgs/Clock           | simulated time (lockstep only)           |
 | /diagnostics           | diagnostic_msgs/DiagnosticArray | node state (the DAQ bridge: watchdog,  |
 |                        |                               | clamped and refused commands)            |
@@ -30,10 +35,12 @@ BIT_LOAD = "/rig/bit_load"
 TORQUE_COMMAND = "/rig/torque_command"
 MOTOR_TORQUE = "/rig/motor_torque"
 CONTROLLER_STATE = "/rig/controller_state"
+BIT_ESTIMATE = "/rig/bit_estimate"
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, every node
 
 JOINTS = ["top_drive", "bit"]
+ESTIMATE_JOINTS = ["twist", "bit"]
 FRAME_ID = "rig"
 # /rig/controller_state: JointState names and the quantity in position[i].
 CONTROLLER_STATE_FIELDS = [
@@ -80,13 +87,26 @@ def from_stamp(stamp):
     return stamp.sec * NS_PER_S + stamp.nanosec
 
 
-def encoders_msg(stamp_ns, state):
+def encoders_msg(stamp_ns, theta_t, theta_b, omega_t, omega_b):
     msg = JointState()
     msg.header.stamp = to_stamp(stamp_ns)
     msg.header.frame_id = FRAME_ID
     msg.name = JOINTS
-    msg.position = [state.theta_t, state.theta_b]
-    msg.velocity = [state.omega_t, state.omega_b]
+    msg.position = [float(theta_t), float(theta_b)]
+    msg.velocity = [float(omega_t), float(omega_b)]
+    return msg
+
+
+def bit_estimate_msg(stamp_ns, estimate):
+    """/rig/bit_estimate from the observer's z = (th_t, w_t, x2, w_b, T_b)."""
+    theta_t, omega_t, twist, omega_b, torque_on_bit = (float(v) for v in estimate)
+    msg = JointState()
+    msg.header.stamp = to_stamp(stamp_ns)
+    msg.header.frame_id = FRAME_ID
+    msg.name = ESTIMATE_JOINTS
+    msg.position = [twist, theta_t - twist]
+    msg.velocity = [omega_t - omega_b, omega_b]
+    msg.effort = [0.0, torque_on_bit]
     return msg
 
 

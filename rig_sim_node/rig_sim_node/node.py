@@ -1,5 +1,6 @@
 """rig_sim_node: the two-disk rig. Publishes /rig/encoders and /rig/bit_load each
-sample and applies /rig/motor_torque.
+sample, as the instruments read them (exact, or counts and load-cell noise with
+sensors.model = daq: rig_core.sensors), and applies /rig/motor_torque.
 
 lockstep: publishes /clock and the sample at t_k, waits for the motor torque
 stamped t_k, integrates to t_k + h. realtime: steps on a wall-clock timer; the
@@ -23,6 +24,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from rig_core.plant import plant_step, rest_state, torque_on_bit
+from rig_core.sensors import Instruments
 from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import Inbox
@@ -47,6 +49,7 @@ class RigSimNode(Node):
         self.step(0.0)  # load the compiled kernels now, not at the first sample
         torque_on_bit(self.state, self.plant, self.bit)
         self.state = rest_state()
+        self.instruments = Instruments(self.params)
         self.encoders_pub = self.inbox.publisher(JointState, contract.ENCODERS, qos)
         self.bit_load_pub = self.inbox.publisher(WrenchStamped, contract.BIT_LOAD, qos)
         self.clock_pub = self.inbox.publisher(Clock, contract.CLOCK, qos)
@@ -94,8 +97,10 @@ class RigSimNode(Node):
             self.arrivals.append((stamp, time.time_ns()))
 
     def publish_sample(self, stamp_ns):
-        messages = (contract.encoders_msg(stamp_ns, self.state), contract.wrench_msg(
-            stamp_ns, torque_on_bit(self.state, self.plant, self.bit), self.params.bit.W_b))
+        *encoders, weight_n, torque_nm = self.instruments.read(
+            self.state, torque_on_bit(self.state, self.plant, self.bit), self.params.bit.W_b)
+        messages = (contract.encoders_msg(stamp_ns, *encoders),
+                    contract.wrench_msg(stamp_ns, torque_nm, weight_n))
         if self.settings["time_mode"] == "lockstep":
             self.clock_pub.publish(Clock(clock=contract.to_stamp(stamp_ns)))
             self.recent.append((stamp_ns, messages))

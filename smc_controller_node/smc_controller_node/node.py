@@ -2,6 +2,12 @@
 /rig/encoders sample and publishes /rig/torque_command with that sample's stamp,
 and its internals on /rig/controller_state (see rig_ros.contract).
 
+controller.mode = predictive runs the same SMC on the state predicted one converter
+delay ahead; controller.bit_speed_source = observer takes w_b and th_t - th_b from
+the observer (rig_core.control), which also needs /rig/motor_torque: sample k waits
+(lockstep) for the torque stamped k - 1, and the estimate goes out on
+/rig/bit_estimate.
+
 Switching: controller.on_intervals_s switches at its instants (the first sample at
 or after each); the service ~/enable (std_srvs/SetBool) switches at the next
 sample. The latest of the two wins. Off, it outputs the open-loop torque and its
@@ -23,6 +29,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
+from rig_core.actuator import saturate
+from rig_core.control import control_config, control_step, new_memory, record_command
 from rig_core.controller import initial_state, smc_step
 from rig_core.simulate import controller_on_at, switch_samples
 from rig_ros import contract, parameters
@@ -44,9 +52,24 @@ class SmcControllerNode(Node):
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
         self.switches = switch_samples(self.params.controller.on_intervals_s, self.h_s)
-        smc_step(initial_state(), True, 0.0, 0.0, 0.0, self.h_s, self.gains)  # load the kernel
+        self.control = control_config(self.params)
+        self.memory = new_memory(self.control)
+        control_step(initial_state(), True, 0.0, 0.0, 0.0, 0.0, 0.0, self.control,
+                     new_memory(self.control))  # load the kernel now
         self.command_pub = self.inbox.publisher(WrenchStamped, contract.TORQUE_COMMAND, qos)
         self.state_pub = self.inbox.publisher(JointState, contract.CONTROLLER_STATE, qos)
+        self.estimate_pub = None
+        if self.control.use_observer:
+            self.estimate_pub = self.inbox.publisher(JointState, contract.BIT_ESTIMATE, qos)
+            self.motor_torques = {}      # stamp (ns) -> torque applied from it (N m)
+            self.newest_torque = None    # (stamp, torque) of the newest one received
+            self.pending = collections.deque()  # samples waiting for their torque
+            # the converter model of our own commands: what a torque missed for good was
+            self.own_commands = collections.deque(
+                [self.params.controller.open_loop_torque_nm] * (self.control.delay_samples + 1),
+                maxlen=self.control.delay_samples + 1)
+            self.torques_missed = 0
+        self.processed = 0
         self.create_service(SetBool, "~/enable", self.on_enable)
         self.smc = initial_state()
         self.on = None          # current switch state
@@ -70,7 +93,11 @@ class SmcControllerNode(Node):
     def status(self):
         values = {"time_mode": self.settings["time_mode"], "samples": self.samples,
                   "smc_on": self.on, "stale_episodes": self.stale_episodes,
+                  "mode": self.params.controller.mode,
+                  "bit_speed_source": self.params.controller.bit_speed_source,
                   **self.rejections.values()}
+        if self.control.use_observer:
+            values["motor_torques_missed"] = self.torques_missed
         if self.stale:
             return "warn", "no encoder samples: commanding the open-loop torque", values
         return ("warn" if self.rejections.total else "ok"), "running", values
@@ -93,8 +120,55 @@ class SmcControllerNode(Node):
             self.rejections(contract.ENCODERS, problem, "answered with the last valid command")
             self.publish(contract.from_stamp(msg.header.stamp), self.last_output)
             return
-        stamp, theta_t, theta_b, omega_t, omega_b = contract.read_encoders(msg)
         self.samples += 1
+        if self.control.use_observer:
+            self.pending.append(msg)
+            self.process_pending()
+        else:
+            self.process(msg, 0.0)
+
+    def on_motor_torque(self, msg):
+        problem = contract.torque_problem(msg, self.params.limits)
+        if problem:
+            self.rejections(contract.MOTOR_TORQUE, problem, "ignored (the observer holds the "
+                            "previous torque)")
+            return
+        stamp = contract.from_stamp(msg.header.stamp)
+        self.motor_torques[stamp] = msg.wrench.torque.z
+        if self.newest_torque is None or stamp >= self.newest_torque[0]:
+            self.newest_torque = (stamp, msg.wrench.torque.z)
+        self.process_pending()
+
+    def torque_before(self, stamp):
+        """The motor torque of the period before the sample stamped ``stamp``, or None
+        while it may still come (lockstep)."""
+        if self.processed == 0:
+            return 0.0  # the observer's first sample needs none
+        wanted = stamp - self.h_ns
+        for old in [s for s in self.motor_torques if s < wanted]:
+            del self.motor_torques[old]
+        if wanted in self.motor_torques:
+            return self.motor_torques.pop(wanted)
+        if not self.lockstep and self.newest_torque is not None:
+            return self.newest_torque[1]  # realtime: the latest one
+        if self.lockstep and (self.newest_torque is None or self.newest_torque[0] <= wanted):
+            return None
+        # missed for good (it came before we subscribed: a restart): what the converter
+        # made of our command d samples before
+        self.torques_missed += 1
+        return saturate(self.own_commands[0], self.control.converter)
+
+    def process_pending(self):
+        while self.pending:
+            msg = self.pending[0]
+            torque = self.torque_before(contract.from_stamp(msg.header.stamp))
+            if torque is None:
+                return
+            self.pending.popleft()
+            self.process(msg, torque)
+
+    def process(self, msg, previous_motor_torque_nm):
+        stamp, theta_t, theta_b, omega_t, omega_b = contract.read_encoders(msg)
         if not self.lockstep:
             self.last_sample_s = time.monotonic()
             if self.stale:
@@ -108,11 +182,19 @@ class SmcControllerNode(Node):
             self.on = self.scheduled = scheduled
         if self.requested is not None:
             self.on, self.requested = self.requested, None
-        self.smc, output = smc_step(self.smc, self.on, omega_t, theta_t - theta_b, omega_b,
-                                    self.h_s, self.gains)
-        self.publish(stamp, output)
+        self.smc, output, _, _ = control_step(self.smc, self.on, theta_t, theta_b, omega_t,
+                                              omega_b, previous_motor_torque_nm, self.control,
+                                              self.memory)
+        self.processed += 1
+        self.publish(stamp, output, from_control_step=True)
+        if self.estimate_pub is not None:
+            self.estimate_pub.publish(contract.bit_estimate_msg(stamp, self.memory.estimate))
 
-    def publish(self, stamp, output):
+    def publish(self, stamp, output, from_control_step=False):
+        if not from_control_step:
+            record_command(self.memory, self.control, output.torque_nm)
+        if self.estimate_pub is not None:
+            self.own_commands.append(output.torque_nm)
         self.last_output = output
         command = contract.wrench_msg(stamp, output.torque_nm)
         self.command_pub.publish(command)
@@ -151,8 +233,12 @@ class SmcControllerNode(Node):
 
     def run(self):
         # Take samples only once our commands have their readers (see actuator_node).
-        if not wait_for_all_readers(self, [self.command_pub, self.state_pub],
-                                    self.settings["expected_readers"]):
+        publishers = [self.command_pub, self.state_pub]
+        if self.estimate_pub is not None:
+            publishers.append(self.estimate_pub)
+            self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, self.on_motor_torque,
+                                 self.qos)
+        if not wait_for_all_readers(self, publishers, self.settings["expected_readers"]):
             return 0
         self.new_readers = ReaderWatch(self.command_pub, self.settings["reader_check_period_s"])
         self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, self.qos)

@@ -149,11 +149,9 @@ def test_recover_keeps_exactly_the_flushed_chunks(tmp_path):
                                type_description_hash="",
                                definition=complete_definition("sensor_msgs/msg/JointState")))
 
-    class State:
-        theta_t = theta_b = omega_t = omega_b = 0.0
     h_ns = 10_000_000
     for k in range(150):  # log time runs 1.5 s: one flush at 1 s
-        writer.write("/rig/encoders", serialize_message(encoders_msg(k * h_ns, State())),
+        writer.write("/rig/encoders", serialize_message(encoders_msg(k * h_ns, 0.0, 0.0, 0.0, 0.0)),
                      k * h_ns, k * h_ns)
     on_disk = tmp_path / "on_disk"
     shutil.copytree(bag, on_disk)  # what a kill -9 now would leave

@@ -1,0 +1,147 @@
+"""The controller as smc_controller_node and the offline loop run it, one sample at
+a time: where its bit signals come from, and the paper's SMC on the latest sample or
+on the state predicted one converter delay ahead (issue 7, beyond the paper).
+
+Bit speed source (``controller.bit_speed_source``): ``encoder`` takes w_b and
+th_t - th_b from the encoders; ``observer`` from rig_core.observer, fed with the top
+encoder and the motor torque applied over the last period.
+
+Predictive mode (``controller.mode: predictive``). At sample k the converter still
+holds the controller's last d = tau / h commands, so the torque of [t_k, t_k + tau]
+is known to it. It integrates its own model (its Table 1 estimates, the torque on bit
+it assumes, the converter's floor and ceiling) from the measured x_k over those d
+commands, and computes the SMC command from the predicted x^_{k+d|k}: the command
+then acts on the state it was computed for. A model that is off drifts over tau,
+so the prediction error seen now is added back (a Smith-predictor correction, which
+acts as a disturbance estimate):
+
+    x*_{k+d} = x^_{k+d|k} + (x_k - x^_{k|k-d})
+
+Predictions are made while the SMC is on; for the first d samples after a switch-on
+there is none of now yet and x*_{k+d} = x^_{k+d|k} (a correction from the
+open-loop stick-slip before would kick the new integrals).
+
+The bit's mode at the start of a prediction: stuck when the bit did not move (its
+speed reads exactly 0, as a difference of equal counts does), else slipping.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ._jit import njit
+from .actuator import ConverterModel, saturate
+from .controller import SmcGains, smc_step
+from .observer import ObserverModel, design, new_estimate, observer_step
+from .plant import SLIP_BACKWARD, SLIP_FORWARD, STUCK, PlantModel, PlantState, plant_step
+from .tob import BitModel
+
+
+class ControlConfig(NamedTuple):
+    """Everything the controller kernel needs, in kernel form."""
+
+    gains: SmcGains
+    predictive: bool
+    use_observer: bool
+    delay_samples: int          # d = tau / h, the commands in the converter's line
+    converter: ConverterModel   # its floor and ceiling, as the controller knows them
+    model: PlantModel           # the controller's estimates
+    bit: BitModel               # the torque on bit the predictor assumes
+    substeps: int
+    sample_period_s: float
+    observer: ObserverModel
+
+
+class ControlMemory(NamedTuple):
+    """The controller's arrays, updated in place (``counters``: [head, samples seen])."""
+
+    commands: np.ndarray      # (d,) its last d commands, the oldest at head
+    predictions: np.ndarray   # (d, 3) x^_{j+d|j} for the last d samples j, at j mod d
+    estimate: np.ndarray      # (5,) the observer's z
+    counters: np.ndarray      # int64 [head, samples seen, predictions since switch-on]
+
+
+def control_config(params):
+    """ControlConfig of a RigParams."""
+    c = params.controller
+    model = params.predictor_plant_model()
+    o = params.observer
+    return ControlConfig(
+        gains=params.smc_gains(), predictive=c.mode == "predictive",
+        use_observer=c.bit_speed_source == "observer",
+        delay_samples=params.converter_model().delay_samples,
+        converter=params.converter_model(), model=model, bit=params.predictor_bit_model(),
+        substeps=params.substeps, sample_period_s=params.run.sample_period_s,
+        observer=design(model, params.run.sample_period_s, o.angle_noise_rad,
+                        o.top_torque_noise_nm, o.bit_torque_step_nm))
+
+
+def new_memory(config):
+    """At switch-on of the run: the converter's line full of the open-loop torque (as
+    the converter's own), no predictions yet, the observer at rest."""
+    d = max(config.delay_samples, 1)
+    return ControlMemory(commands=np.full(d, config.gains.open_loop_torque_nm),
+                         predictions=np.zeros((d, 3)), estimate=new_estimate(),
+                         counters=np.zeros(3, dtype=np.int64))
+
+
+@njit
+def predict(omega_t, twist, omega_b, commands, head, config):
+    """x^_{k+d|k}: the model integrated from x_k over the d commands in the line."""
+    d = config.delay_samples
+    mode = STUCK if omega_b == 0.0 else (SLIP_FORWARD if omega_b > 0.0 else SLIP_BACKWARD)
+    state = PlantState(twist, 0.0, omega_t, omega_b, mode)
+    for j in range(d):
+        state = plant_step(state, saturate(commands[(head + j) % d], config.converter),
+                           config.sample_period_s, config.substeps, config.model, config.bit)
+    return state.omega_t, state.theta_t - state.theta_b, state.omega_b
+
+
+@njit
+def control_step(smc, on, theta_t, theta_b, omega_t, omega_b, previous_motor_torque_nm,
+                 config, memory):
+    """One sample: (SmcState, SmcOutput, twist used, w_b used).
+
+    The encoder values are as measured; ``previous_motor_torque_nm`` is the torque
+    applied over the last sample period (used by the observer only)."""
+    head, seen, predicted = memory.counters[0], memory.counters[1], memory.counters[2]
+    observer_step(memory.estimate, seen == 0, theta_t, previous_motor_torque_nm,
+                  config.observer)
+    if config.use_observer:
+        twist, bit_speed = memory.estimate[2], memory.estimate[3]
+    else:
+        twist, bit_speed = theta_t - theta_b, omega_b
+    x1, x2, x3 = omega_t, twist, bit_speed
+    d = config.delay_samples
+    if config.predictive and d > 0 and on:
+        a1, a2, a3 = predict(omega_t, twist, bit_speed, memory.commands, head, config)
+        if predicted >= d:  # the prediction of now, made d samples ago
+            x1 += a1 - memory.predictions[head, 0]
+            x2 += a2 - memory.predictions[head, 1]
+            x3 += a3 - memory.predictions[head, 2]
+        else:
+            x1, x2, x3 = a1, a2, a3
+        memory.predictions[head, 0] = a1
+        memory.predictions[head, 1] = a2
+        memory.predictions[head, 2] = a3
+        memory.counters[2] = predicted + 1
+    else:
+        memory.counters[2] = 0
+    smc, output = smc_step(smc, on, x1, x2, x3, config.sample_period_s, config.gains)
+    if d > 0:
+        memory.commands[head] = output.torque_nm
+        memory.counters[0] = (head + 1) % d
+    memory.counters[1] = seen + 1
+    return smc, output, twist, bit_speed
+
+
+def record_command(memory, config, torque_nm):
+    """A command the controller sent without control_step (the answer to a rejected
+    sample, the stale-input fallback): it enters the converter's line all the same.
+    The predictions restart, as their times no longer line up."""
+    d = config.delay_samples
+    if d > 0:
+        head = memory.counters[0]
+        memory.commands[head] = torque_nm
+        memory.counters[0] = (head + 1) % d
+    memory.counters[2] = 0
