@@ -13,6 +13,7 @@ ModelBackend is the core's plant and converter emulator in-process; NidaqmxBacke
 the NI DAQ of the rig. Both are ROS-free.
 """
 
+import collections
 import importlib
 import math
 import time
@@ -132,16 +133,18 @@ class NidaqmxBackend:
     sample on it, so read() blocks until the next clock edge and every value of a sample
     belongs to one instant. The command is written on demand as soon as it is known,
     which adds no sample of latency (the converter's own 0.4 s dwarfs the write).
-    Counters count in ticks (X4: 4 per pulse); angles and the backward-difference
-    velocity are computed here with rig_core.sensors, so that the model's sensor model
-    and the rig agree on them.
+    Counters count in ticks (X4: 4 per pulse); angles and the velocity (the difference
+    of angles ``velocity_window_samples`` periods apart, sensors.velocity_window_samples)
+    are computed here with rig_core.sensors, so that the model's sensor model and the
+    rig agree on them.
     """
 
     name = "nidaqmx"
 
-    def __init__(self, config, sample_period_s, safe_torque_nm=None):
+    def __init__(self, config, sample_period_s, safe_torque_nm=None, velocity_window_samples=1):
         self.config = config
         self.h_s = sample_period_s
+        self.window = int(velocity_window_samples)
         self.safe_torque_nm = config.safety.safe_torque_nm if safe_torque_nm is None else safe_torque_nm
         self.tasks = []
         self.written_nm = None
@@ -240,12 +243,12 @@ class NidaqmxBackend:
         self.last_raw.update({f"{name}_v": value for name, value in volts.items()})
         angles = {name: counts_to_angle_rad(counts[name], encoder.counts_per_rev)
                   for name, encoder in self.config.encoders.items()}
-        if self.previous is None:
-            velocity = {name: 0.0 for name in angles}
-        else:
-            velocity = {name: difference_velocity(angles[name], self.previous[name], self.h_s)
-                        for name in angles}
-        self.previous = angles
+        if self.previous is None:  # before the first sample: where it started
+            self.previous = collections.deque([angles] * self.window, maxlen=self.window)
+        oldest = self.previous[0]
+        velocity = {name: difference_velocity(angles[name], oldest[name], self.window * self.h_s)
+                    for name in angles}
+        self.previous.append(angles)
         scaled = {name: linear(volts[name], channel.units_per_volt, channel.offset)
                   for name, channel in self._analog_inputs()}
         self.estimate_nm = scaled.get("torque_estimate")
@@ -292,4 +295,5 @@ def make_backend(config, params, realtime):
     """The backend the DAQ config names, for the rig parameters ``params``."""
     if config.backend == "model":
         return ModelBackend(params, config.safety.safe_torque_nm, realtime=realtime)
-    return NidaqmxBackend(config, params.run.sample_period_s)
+    return NidaqmxBackend(config, params.run.sample_period_s,
+                          velocity_window_samples=params.sensors.velocity_window_samples)

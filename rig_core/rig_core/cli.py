@@ -70,7 +70,8 @@ def cmd_reproduce(args):
     from .reproduce import reproduce
     started = time.perf_counter()
     summary = reproduce(args.out, args.params, args.sets,
-                        progress=None if args.quiet else _progress(desc="scenarios", unit="run"))
+                        progress=None if args.quiet else _progress(desc="scenarios", unit="run"),
+                        with_comparison=not args.no_comparison)
     failed = [n for n, r in summary["scenarios"].items() if not r["assessment"]["passed"]]
     print(f"wrote {args.out}/results.md, results.json and figures in "
           f"{time.perf_counter() - started:.1f} s; claims failing: {', '.join(failed) or 'none'}")
@@ -203,6 +204,9 @@ def build_parser():
     p.add_argument("--params", action="append", default=[], metavar="FILE.yaml")
     p.add_argument("--set", action="append", default=[], dest="sets", metavar="SECTION.KEY=VALUE")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--no-comparison", action="store_true",
+                   help="only the paper's figures, not the comparison of the baseline, "
+                        "predictive and observer-fed SMC (comparison.md, comparison.png)")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("sweep", help="a scenario over a parameter grid, on all cores")

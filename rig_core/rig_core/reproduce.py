@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import comparison
 from . import params as rig_params
 from . import plots
 from . import scenarios as rig_scenarios
@@ -152,8 +153,23 @@ def _markdown(results, params):
     return "\n".join(lines) + "\n"
 
 
-def reproduce(out_dir, files=(), sets=(), progress=None):
-    """Run every scenario; write a PNG per figure, results.json and results.md."""
+def reproduce_comparison(out_dir, files=(), sets=(), progress=None):
+    """Issue 7's comparison: comparison.png, comparison.md; returns its rows."""
+    out_dir = Path(out_dir)
+    rows, runs = comparison.compare(files, sets, progress)
+    robust = comparison.robustness_rows(files, sets, progress)
+    _, params = rig_scenarios.resolve("fig8a", files, sets)
+    plots.comparison_figure(rows, runs, out_dir / "comparison.png", params,
+                            list(comparison.VARIANTS), comparison.SCENARIOS,
+                            comparison.SENSOR_MODELS)
+    text = comparison.markdown(rows, robust) + "\n![comparison](comparison.png)\n"
+    (out_dir / "comparison.md").write_text(text)
+    return {"rows": rows, "robustness": robust}
+
+
+def reproduce(out_dir, files=(), sets=(), progress=None, with_comparison=True):
+    """Run every scenario; write a PNG per figure, results.json and results.md (with
+    the comparison of issue 7 unless with_comparison is False)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     results, runs, base_params = {}, {}, None
@@ -184,6 +200,11 @@ def reproduce(out_dir, files=(), sets=(), progress=None):
                "all_claims_pass": all(r["assessment"]["passed"] for r in results.values()
                                       if not r["title"].startswith("Table 2")),
                "scenarios": results}
+    if with_comparison:
+        summary["comparison"] = reproduce_comparison(out_dir, files, sets, progress)
     (out_dir / "results.json").write_text(json.dumps(json_safe(summary), indent=1) + "\n")
-    (out_dir / "results.md").write_text(_markdown(results, base_params))
+    text = _markdown(results, base_params)
+    if with_comparison:
+        text += "\n" + (out_dir / "comparison.md").read_text()
+    (out_dir / "results.md").write_text(text)
     return summary
