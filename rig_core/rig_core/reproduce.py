@@ -162,7 +162,8 @@ def reproduce_comparison(out_dir, files=(), sets=(), progress=None):
     plots.comparison_figure(rows, runs, out_dir / "comparison.png", params,
                             list(comparison.VARIANTS), comparison.SCENARIOS,
                             comparison.SENSOR_MODELS)
-    text = comparison.markdown(rows, robust) + "\n![comparison](comparison.png)\n"
+    text = (comparison.markdown(rows, robust) + "\n> **Note.** " + plots.calibrated_caption(params)
+            + "\n\n![comparison](comparison.png)\n")
     (out_dir / "comparison.md").write_text(text)
     return {"rows": rows, "robustness": robust}
 
