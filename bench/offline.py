@@ -3,8 +3,9 @@
 
 Prints the wall time and real-time factor of one run, its speed-up over a scipy
 solve_ivp-with-events implementation of the same sampled-data loop at equal
-accuracy, the same run without numba (what the JIT earns), and the wall time of
-1000 fig8a runs with `rigctl sweep`'s machinery on every core.
+accuracy, the same run without numba (what the JIT earns), the same run with the
+predictive controller, and the wall time of 1000 fig8a runs with `rigctl sweep`'s
+machinery on every core.
 
 Equal accuracy: both are measured against a tight scipy run (DOP853, rtol 1e-12);
 scipy is then timed at the loosest tolerance (of both RK45 and DOP853, the faster)
@@ -78,6 +79,11 @@ def main():
                             run.omega_b_rad_s])
     log(f"{SCENARIO}, {duration:g} s simulated: {wall_s * 1e3:.2f} ms, RTF {duration / wall_s:.0f}")
 
+    predictive = params.replace({"controller.mode": "predictive"})
+    predictive_s, _ = best_time(lambda: simulate.simulate(predictive), REPEATS)
+    log(f"{SCENARIO} with controller.mode=predictive: {predictive_s * 1e3:.1f} ms, RTF "
+        f"{duration / predictive_s:.0f}")
+
     truth = simulate_scipy(params, rtol=1e-12, atol=1e-14, method="DOP853")
     our_error = max_error(ours, truth)
     log(f"our error against scipy DOP853 rtol 1e-12: {our_error:.2e} rad/s")
@@ -111,6 +117,7 @@ def main():
 
     result = {"scenario": SCENARIO, "simulated_s": duration, "wall_s": wall_s,
               "rtf": duration / wall_s, "speedup_vs_scipy": speedup,
+              "predictive_wall_s": predictive_s, "predictive_rtf": duration / predictive_s,
               "our_error_rad_s": our_error, "scipy_method": method, "scipy_rtol": rtol,
               "scipy_error_rad_s": scipy_error, "scipy_wall_s": scipy_s,
               "no_jit_rtf": python_rtf, "jit_speedup": duration / wall_s / python_rtf,

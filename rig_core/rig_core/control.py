@@ -32,7 +32,7 @@ import numpy as np
 from ._jit import njit
 from .actuator import ConverterModel, saturate
 from .controller import SmcGains, smc_step
-from .observer import ObserverModel, design, new_estimate, observer_step
+from .observer import ObserverModel, design, new_estimate, observer_predict, observer_step
 from .plant import SLIP_BACKWARD, SLIP_FORWARD, STUCK, PlantModel, PlantState, plant_step
 from .tob import BitModel
 
@@ -136,12 +136,22 @@ def control_step(smc, on, theta_t, theta_b, omega_t, omega_b, previous_motor_tor
 
 
 def record_command(memory, config, torque_nm):
-    """A command the controller sent without control_step (the answer to a rejected
-    sample, the stale-input fallback): it enters the converter's line all the same.
-    The predictions restart, as their times no longer line up."""
+    """A command the controller sent without control_step (the stale-input fallback):
+    it enters the converter's line all the same. The predictions restart, as their
+    times no longer line up."""
     d = config.delay_samples
     if d > 0:
         head = memory.counters[0]
         memory.commands[head] = torque_nm
         memory.counters[0] = (head + 1) % d
     memory.counters[2] = 0
+
+
+def skip_sample(memory, config, previous_motor_torque_nm, command_nm):
+    """A sample the controller could not use (rejected as bad input), answered with
+    ``command_nm``: the observer advances on its model alone, and the command enters
+    the line (record_command)."""
+    if memory.counters[1] > 0:
+        observer_predict(memory.estimate, previous_motor_torque_nm, config.observer)
+    record_command(memory, config, command_nm)
+    memory.counters[1] += 1

@@ -106,15 +106,26 @@ def new_estimate():
 
 
 @njit
-def observer_step(z, first, theta_t_measured, previous_motor_torque_nm, model):
-    """Advance the estimate ``z`` in place to this sample: the time update with the
-    torque applied over the last period (not at the first sample), then the
-    correction with this sample's top angle."""
-    n = z.shape[0]
-    if not first:
-        prior = model.A @ z + model.B * previous_motor_torque_nm
-        for i in range(n):
-            z[i] = prior[i]
+def observer_predict(z, previous_motor_torque_nm, model):
+    """Time update of ``z`` in place: the model over the last period, with the torque
+    applied in it."""
+    prior = model.A @ z + model.B * previous_motor_torque_nm
+    for i in range(z.shape[0]):
+        z[i] = prior[i]
+
+
+@njit
+def observer_correct(z, theta_t_measured, model):
+    """Measurement update of ``z`` in place with this sample's top angle."""
     innovation = theta_t_measured - z[0]
-    for i in range(n):
+    for i in range(z.shape[0]):
         z[i] += model.L[i] * innovation
+
+
+@njit
+def observer_step(z, first, theta_t_measured, previous_motor_torque_nm, model):
+    """Advance the estimate ``z`` in place to this sample: the time update (not at the
+    first sample), then the correction."""
+    if not first:
+        observer_predict(z, previous_motor_torque_nm, model)
+    observer_correct(z, theta_t_measured, model)

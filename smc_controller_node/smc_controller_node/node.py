@@ -30,7 +30,8 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from rig_core.actuator import saturate
-from rig_core.control import control_config, control_step, new_memory, record_command
+from rig_core.control import (control_config, control_step, new_memory, record_command,
+                              skip_sample)
 from rig_core.controller import initial_state, smc_step
 from rig_core.simulate import controller_on_at, switch_samples
 from rig_ros import contract, parameters
@@ -59,17 +60,21 @@ class SmcControllerNode(Node):
         self.command_pub = self.inbox.publisher(WrenchStamped, contract.TORQUE_COMMAND, qos)
         self.state_pub = self.inbox.publisher(JointState, contract.CONTROLLER_STATE, qos)
         self.estimate_pub = None
+        self.pending = collections.deque()  # samples in order, waiting for their torque
+        self.processed = 0
+        self.next_index = None  # the index of the sample expected next
         if self.control.use_observer:
             self.estimate_pub = self.inbox.publisher(JointState, contract.BIT_ESTIMATE, qos)
             self.motor_torques = {}      # stamp (ns) -> torque applied from it (N m)
             self.newest_torque = None    # (stamp, torque) of the newest one received
-            self.pending = collections.deque()  # samples waiting for their torque
             # the converter model of our own commands: what a torque missed for good was
             self.own_commands = collections.deque(
                 [self.params.controller.open_loop_torque_nm] * (self.control.delay_samples + 1),
                 maxlen=self.control.delay_samples + 1)
             self.torques_missed = 0
-        self.processed = 0
+            # lockstep: the converter's torques run to the last command's stamp + its delay
+            self.last_torque_stamp = (self.params.n_samples - 1
+                                      + self.control.delay_samples) * self.h_ns
         self.create_service(SetBool, "~/enable", self.on_enable)
         self.smc = initial_state()
         self.on = None          # current switch state
@@ -115,17 +120,8 @@ class SmcControllerNode(Node):
         return round((stamp_ns - self.first_stamp) / self.h_ns)
 
     def on_encoders(self, msg):
-        problem = contract.encoders_problem(msg, self.params.limits)
-        if problem:
-            self.rejections(contract.ENCODERS, problem, "answered with the last valid command")
-            self.publish(contract.from_stamp(msg.header.stamp), self.last_output)
-            return
-        self.samples += 1
-        if self.control.use_observer:
-            self.pending.append(msg)
-            self.process_pending()
-        else:
-            self.process(msg, 0.0)
+        self.pending.append(msg)
+        self.process_pending()
 
     def on_motor_torque(self, msg):
         problem = contract.torque_problem(msg, self.params.limits)
@@ -134,6 +130,10 @@ class SmcControllerNode(Node):
                             "previous torque)")
             return
         stamp = contract.from_stamp(msg.header.stamp)
+        if self.lockstep and (stamp % self.h_ns or stamp > self.last_torque_stamp):
+            self.rejections(contract.MOTOR_TORQUE, f"a torque stamped {stamp / 1e9:.9f} s, off "
+                            "the run's sample instants", "ignored")
+            return
         self.motor_torques[stamp] = msg.wrench.torque.z
         if self.newest_torque is None or stamp >= self.newest_torque[0]:
             self.newest_torque = (stamp, msg.wrench.torque.z)
@@ -145,27 +145,47 @@ class SmcControllerNode(Node):
         if self.processed == 0:
             return 0.0  # the observer's first sample needs none
         wanted = stamp - self.h_ns
-        for old in [s for s in self.motor_torques if s < wanted]:
-            del self.motor_torques[old]
         if wanted in self.motor_torques:
-            return self.motor_torques.pop(wanted)
-        if not self.lockstep and self.newest_torque is not None:
-            return self.newest_torque[1]  # realtime: the latest one
-        if self.lockstep and (self.newest_torque is None or self.newest_torque[0] <= wanted):
+            torque = self.motor_torques[wanted]
+        elif self.lockstep and (self.newest_torque is None or self.newest_torque[0] <= wanted):
             return None
-        # missed for good (it came before we subscribed: a restart): what the converter
-        # made of our command d samples before
-        self.torques_missed += 1
-        return saturate(self.own_commands[0], self.control.converter)
+        elif not self.lockstep and self.newest_torque is not None:
+            torque = self.newest_torque[1]  # realtime: the latest one
+        else:
+            # missed for good (it came before we subscribed: a restart): what the
+            # converter made of our command d samples before
+            self.torques_missed += 1
+            torque = saturate(self.own_commands[0], self.control.converter)
+        for old in [s for s in self.motor_torques if s <= wanted]:
+            del self.motor_torques[old]
+        return torque
 
     def process_pending(self):
+        """Samples in the order they came, each once the observer has the motor torque
+        of the period before it (at once without the observer). A bad sample in the
+        sequence costs the observer its correction (control.skip_sample); one off the
+        sequence (a stray message) is answered and changes nothing."""
         while self.pending:
             msg = self.pending[0]
-            torque = self.torque_before(contract.from_stamp(msg.header.stamp))
-            if torque is None:
-                return
+            stamp = contract.from_stamp(msg.header.stamp)
+            problem = contract.encoders_problem(msg, self.params.limits)
+            in_sequence = self.next_index is None or self.sample_index(stamp) == self.next_index
+            torque = 0.0
+            if in_sequence and self.control.use_observer:
+                torque = self.torque_before(stamp)
+                if torque is None:
+                    return
             self.pending.popleft()
-            self.process(msg, torque)
+            if not problem:
+                self.samples += 1
+                self.process(msg, torque)
+                continue
+            self.rejections(contract.ENCODERS, problem, "answered with the last valid command")
+            if in_sequence:
+                skip_sample(self.memory, self.control, torque, self.last_output.torque_nm)
+                self.processed += 1
+                self.next_index = self.sample_index(stamp) + 1
+            self.publish(stamp, self.last_output, recorded=True)
 
     def process(self, msg, previous_motor_torque_nm):
         stamp, theta_t, theta_b, omega_t, omega_b = contract.read_encoders(msg)
@@ -186,12 +206,14 @@ class SmcControllerNode(Node):
                                               omega_b, previous_motor_torque_nm, self.control,
                                               self.memory)
         self.processed += 1
-        self.publish(stamp, output, from_control_step=True)
+        self.next_index = self.sample_index(stamp) + 1
+        self.publish(stamp, output, recorded=True)
         if self.estimate_pub is not None:
             self.estimate_pub.publish(contract.bit_estimate_msg(stamp, self.memory.estimate))
 
-    def publish(self, stamp, output, from_control_step=False):
-        if not from_control_step:
+    def publish(self, stamp, output, recorded=False):
+        """Send a command (``recorded``: it is in the controller's line already)."""
+        if not recorded:
             record_command(self.memory, self.control, output.torque_nm)
         if self.estimate_pub is not None:
             self.own_commands.append(output.torque_nm)

@@ -80,26 +80,23 @@ def test_predictive_smc_removes_the_limit_cycle(name):
           f"{predictive['vrf_percent']:.2f} %")
 
 
-@pytest.mark.parametrize("name", ["fig8a", "fig8b"])
-def test_predictive_smc_is_robust_to_the_table1_bounds(name):
-    _, p = scenarios.resolve(name, [], [], None)
-    cases = comparison.table1_bound_cases(p)
-    assert len(cases) == 16
-    assert {round(c["controller.J_t_hat"], 6) for c in cases} == {11.92, 15.92}
-    worst = comparison.robustness(name, "predictive SMC", DAQ, cases)
-    assert worst["stuck_fraction"] == 0.0 and worst["vrf_percent"] <= 25.0
-    print(f"{name} at the worst Table 1 bounds: VRF {worst['vrf_percent']:.2f} %")
+# model error: (label, cases, an estimate and the values it takes across the cases)
+MODEL_ERRORS = {
+    "Table 1 bounds": (comparison.table1_bound_cases, "controller.J_t_hat", {11.92, 15.92}),
+    "TOB +-20 %": (comparison.tob_error_cases, "controller.mu_s_hat", {0.28, 0.42}),
+}
 
 
+@pytest.mark.parametrize("model_error", MODEL_ERRORS)
 @pytest.mark.parametrize("name", ["fig8a", "fig8b"])
-def test_predictive_smc_is_robust_to_its_tob_model_off_by_20_percent(name):
+def test_predictive_smc_is_robust_to_model_error(name, model_error):
+    make_cases, key, values = MODEL_ERRORS[model_error]
     _, p = scenarios.resolve(name, [], [], None)
-    cases = comparison.tob_error_cases(p)
-    assert len(cases) == 16
-    assert {round(c["controller.mu_s_hat"], 9) for c in cases} == {0.28, 0.42}
+    cases = make_cases(p)
+    assert len(cases) == 16 and {round(c[key], 9) for c in cases} == values
     worst = comparison.robustness(name, "predictive SMC", DAQ, cases)
     assert worst["stuck_fraction"] == 0.0 and worst["vrf_percent"] <= 25.0
-    print(f"{name} with the TOB +-20 %: VRF {worst['vrf_percent']:.2f} %")
+    print(f"{name}, {model_error}: worst VRF {worst['vrf_percent']:.2f} %")
 
 
 # -- the observer ----------------------------------------------------------------
@@ -185,3 +182,31 @@ def test_observer_uses_surface_signals_only():
         estimates.append(np.array(out))
     np.testing.assert_array_equal(estimates[0], estimates[1])
     np.testing.assert_allclose(estimates[0][:, 1], run.omega_b_estimate_rad_s)
+
+
+def test_a_rejected_sample_keeps_the_observer_on_time():
+    # The node answers a bad sample with its last command and lets the observer run on
+    # its model for that period (control.skip_sample): the estimate stays on time and
+    # rejoins the one that saw every sample.
+    _, p = scenarios.resolve("fig8a", [], ["run.duration_s=40"], None)
+    run = simulate.simulate(p)
+    config = control.control_config(p.replace({"controller.bit_speed_source": "observer"}))
+    bad = 3500
+    results = []
+    for reject in (False, True):
+        memory, smc, last = control.new_memory(config), initial_state(), None
+        estimates = []
+        for k in range(len(run.time_s)):
+            torque = run.motor_torque_nm[k - 1] if k else 0.0
+            if reject and k == bad:
+                control.skip_sample(memory, config, torque, last.torque_nm)
+            else:
+                smc, last, _, _ = control.control_step(
+                    smc, k >= 3000, run.theta_t_rad[k], run.theta_b_rad[k], run.omega_t_rad_s[k],
+                    run.omega_b_rad_s[k], torque, config, memory)
+            estimates.append(memory.estimate[3])
+        results.append(np.array(estimates))
+    assert memory.counters[1] == len(run.time_s)
+    difference = np.abs(results[1] - results[0])
+    assert difference[bad] > 0 and difference[bad] < 0.05  # one period on the model alone
+    assert difference[bad + 300] < 0.1 * difference[bad]

@@ -74,8 +74,15 @@ class Injector:
         rclpy.shutdown(context=self.context)
 
 
-def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_env):
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a")
+# the controller of issue 7 as well: its observer waits for motor torques, and a stray
+# sample must not disturb its predictions or its estimate
+ISSUE7_CONTROLLER = ("--set", "controller.mode=predictive",
+                     "--set", "controller.bit_speed_source=observer")
+
+
+@pytest.mark.parametrize("controller", [(), ISSUE7_CONTROLLER], ids=["smc", "predictive-observer"])
+def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_env, controller):
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *controller)
     injector = Injector(int(ros_env["ROS_DOMAIN_ID"]))
     try:
         assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
@@ -87,6 +94,7 @@ def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_
         injector.torque(contract.TORQUE_COMMAND, 1e9)
         injector.torque(contract.MOTOR_TORQUE, math.inf)
         injector.torque(contract.MOTOR_TORQUE, -1e9)
+        injector.torque(contract.MOTOR_TORQUE, 40.0)            # plausible, off the run's stamps
         injector.spin_while(run.process)
     finally:
         injector.close()
@@ -97,10 +105,13 @@ def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_
               for name, status in statuses.items()}
     assert values["/smc_controller_node"]["rejected /rig/encoders"] == "3"
     assert values["/actuator_node"]["rejected /rig/torque_command"] == "2"
-    assert int(values["/rig_sim_node"]["rejected /rig/motor_torque"]) >= 2
+    assert int(values["/rig_sim_node"]["rejected /rig/motor_torque"]) >= 3
+    if controller:  # the observer reads the motor torque too (the injected three, and
+        # the converter's torques from the stray commands, all off the run's stamps)
+        assert int(values["/smc_controller_node"]["rejected /rig/motor_torque"]) >= 3
     for name in ("/smc_controller_node", "/actuator_node", "/rig_sim_node"):
         assert statuses[name].level == DiagnosticStatus.WARN
-    reference, _ = offline(tmp_path, "fig8a")
+    reference, _ = offline(tmp_path, "fig8a", *controller)
     assert_same_samples(run.samples, reference, tolerance=1e-12)  # and nothing changed
     # each logs what it rejected and did instead (the first of a burst: the log is
     # rate-limited; the counts below say all)
