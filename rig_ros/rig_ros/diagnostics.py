@@ -1,6 +1,7 @@
 """/diagnostics (diagnostic_msgs/DiagnosticArray), the ROS convention for a node's
 health, and the rejection of bad input, which every rig node counts and reports."""
 
+import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -10,7 +11,7 @@ from .contract import DIAGNOSTICS
 LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
           "error": DiagnosticStatus.ERROR, "stale": DiagnosticStatus.STALE}
 DEPTH = 10
-# Rejections are logged at most this often (each says how many so far).
+# Rejections are logged at most this often per topic (each says how many so far).
 REJECTION_LOG_PERIOD_S = 1.0
 
 
@@ -54,15 +55,20 @@ class Rejections:
     def __init__(self, node):
         self.node = node
         self.counts = {}
+        self.logged_s = {}  # topic -> monotonic time of its last log line
 
     def __call__(self, topic, problem, consequence):
         first = topic not in self.counts
         self.counts[topic] = self.counts.get(topic, 0) + 1
         if first and getattr(self.node, "diagnostics", None) is not None:
             self.node.diagnostics.publish()
-        self.node.get_logger().error(
-            f"{topic}: rejected {problem} ({self.counts[topic]} so far); {consequence}",
-            throttle_duration_sec=REJECTION_LOG_PERIOD_S)
+        # rate-limited per topic (rclpy's throttle is per call site: one topic's burst
+        # would hide another's)
+        now_s = time.monotonic()
+        if now_s - self.logged_s.get(topic, -math.inf) >= REJECTION_LOG_PERIOD_S:
+            self.logged_s[topic] = now_s
+            self.node.get_logger().error(
+                f"{topic}: rejected {problem} ({self.counts[topic]} so far); {consequence}")
 
     @property
     def total(self):
