@@ -463,7 +463,7 @@ def info(path, damage=None):
 # ---------------------------------------------------------------- the rig's runs
 
 RIG_TOPICS = ("/rig/encoders", "/rig/bit_load", "/rig/torque_command", "/rig/motor_torque",
-              "/rig/controller_state")
+              "/rig/controller_state", "/rig/bit_estimate")
 # /rig/controller_state names -> Trajectory columns
 CONTROLLER_STATE_COLUMNS = {"surface": "surface_rad_s", "equivalent_torque": "equivalent_torque_nm",
                             "switching_torque": "switching_torque_nm", "enabled": "controller_on"}
@@ -499,6 +499,9 @@ def rig_samples(path, damage=None):
             row["command_torque_nm"] = msg.wrench.torque.z
         elif raw.topic == "/rig/motor_torque":
             row["motor_torque_nm"] = msg.wrench.torque.z
+        elif raw.topic == "/rig/bit_estimate":  # the observer's: [twist, bit]
+            row["twist_estimate_rad"], row["omega_b_estimate_rad_s"] = (msg.position[0],
+                                                                        msg.velocity[1])
         else:
             for name, value in zip(msg.name, msg.position):
                 if name in CONTROLLER_STATE_COLUMNS:

@@ -18,6 +18,7 @@ measurement is th_t; the correction z_k = z_k^- + L (th_t,k - th_t,k^-) uses the
 steady-state Kalman gain L for the noise levels of config ``observer.*``.
 """
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -91,8 +92,11 @@ def kalman_gain(A, Q, C, R):
     raise ArithmeticError("observer: the Riccati iteration did not converge")
 
 
+@functools.lru_cache(maxsize=256)
 def design(model, sample_period_s, angle_noise_rad, top_torque_noise_nm, bit_torque_step_nm):
-    """The observer for a PlantModel and the noise levels it is tuned for."""
+    """The observer for a PlantModel and the noise levels it is tuned for (cached: the
+    Riccati iteration takes longer than a run; the arrays returned are shared, and no
+    kernel writes to them)."""
     A, B = discretise(*continuous_model(model), sample_period_s)
     # torque noise on the top disk moves w_t by B[1] T per sample; T_b walks
     Q = np.diag([0.0, (top_torque_noise_nm * B[1]) ** 2, 0.0, 0.0, bit_torque_step_nm ** 2])
@@ -109,8 +113,14 @@ def new_estimate():
 def observer_predict(z, previous_motor_torque_nm, model):
     """Time update of ``z`` in place: the model over the last period, with the torque
     applied in it."""
-    prior = model.A @ z + model.B * previous_motor_torque_nm
-    for i in range(z.shape[0]):
+    n = z.shape[0]
+    prior = np.empty(n)  # (loops, not A @ z: a BLAS call costs more than this 5 x 5)
+    for i in range(n):
+        total = model.B[i] * previous_motor_torque_nm
+        for j in range(n):
+            total += model.A[i, j] * z[j]
+        prior[i] = total
+    for i in range(n):
         z[i] = prior[i]
 
 

@@ -76,8 +76,11 @@ def controller_on_at(sample, switches):
 
 
 def schedule_mask(on_intervals_s, sample_period_s, n_samples):
-    switches = switch_samples(on_intervals_s, sample_period_s)
-    return np.array([controller_on_at(k, switches) for k in range(n_samples)], dtype=np.bool_)
+    """controller_on_at for every sample index, as an array."""
+    mask = np.zeros(n_samples, dtype=np.bool_)
+    for k_on, k_off in switch_samples(on_intervals_s, sample_period_s):
+        mask[min(k_on, n_samples):min(k_off, n_samples)] = True
+    return mask
 
 
 @njit

@@ -9,6 +9,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from graph_helpers import run_rig
 from rig_core import scenarios, sensors, simulate
+from rig_core.bag import rig_samples
 
 ISSUE7 = ("--set", "sensors.model=daq", "--set", "controller.mode=predictive",
           "--set", "controller.bit_speed_source=observer")
@@ -55,6 +56,9 @@ def test_predictive_observer_fed_graph_gives_the_offline_samples(tmp_path, ros_e
     assert list(estimates[0].name) == ["twist", "bit"]
     np.testing.assert_array_equal([m.velocity[1] for m in estimates], run.omega_b_estimate_rad_s)
     np.testing.assert_array_equal([m.position[0] for m in estimates], run.twist_estimate_rad)
+    # and our own bag reader puts them in the trajectory's columns
+    samples = rig_samples(bag)
+    np.testing.assert_array_equal(samples["omega_b_estimate_rad_s"], run.omega_b_estimate_rad_s)
 
 
 def test_the_bridge_model_backend_reads_through_the_same_sensor_model(tmp_path, ros_env,
