@@ -156,6 +156,12 @@ class SmcControllerNode(Node):
             # converter made of our command d samples before
             self.torques_missed += 1
             torque = saturate(self.own_commands[0], self.control.converter)
+            if self.torques_missed == 1:
+                self.get_logger().warning(
+                    f"{contract.MOTOR_TORQUE} stamped {wanted / 1e9:.6f} s is missing and a "
+                    "later one came (it was sent before this node subscribed): the observer "
+                    "takes what the converter made of our own command (counted on "
+                    "/diagnostics as motor_torques_missed)")
         for old in [s for s in self.motor_torques if s <= wanted]:
             del self.motor_torques[old]
         return torque

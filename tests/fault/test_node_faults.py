@@ -22,6 +22,10 @@ FAR_STAMP_NS = 10_000 * 10**9  # far after any run: bad input must not meet real
 # fig8a with the SMC switched on late, so that a fault early in the run meets the
 # open-loop phase, where a restarted controller's fresh integrals change nothing
 LATE_ON = ("--set", "controller.on_intervals_s=[[50.0, .inf]]")
+# the controller of issue 7 as well: its observer waits for motor torques, and a stray
+# sample must not disturb its predictions or its estimate
+ISSUE7_CONTROLLER = ("--set", "controller.mode=predictive",
+                     "--set", "controller.bit_speed_source=observer")
 
 
 class Injector:
@@ -74,12 +78,6 @@ class Injector:
         rclpy.shutdown(context=self.context)
 
 
-# the controller of issue 7 as well: its observer waits for motor torques, and a stray
-# sample must not disturb its predictions or its estimate
-ISSUE7_CONTROLLER = ("--set", "controller.mode=predictive",
-                     "--set", "controller.bit_speed_source=observer")
-
-
 @pytest.mark.parametrize("controller", [(), ISSUE7_CONTROLLER], ids=["smc", "predictive-observer"])
 def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_env, controller):
     run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *controller)
@@ -123,13 +121,16 @@ def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_
     assert run.metrics["rejected_by_monitor"] >= 3
 
 
-@pytest.mark.parametrize("node, resumed", [
-    ("smc_controller_node", ("rig_sim_node", "publishing again")),
-    ("actuator_node", ("smc_controller_node", "publishing the last")),
-])
+@pytest.mark.parametrize("node, resumed, controller", [
+    ("smc_controller_node", ("rig_sim_node", "publishing again"), ()),
+    ("actuator_node", ("smc_controller_node", "publishing the last"), ()),
+    # the restarted observer has missed the motor torques sent before it subscribed,
+    # and starts from rest: it converges long before the SMC is switched on
+    ("smc_controller_node", ("rig_sim_node", "publishing again"), ISSUE7_CONTROLLER),
+], ids=["controller", "converter", "predictive-observer-controller"])
 def test_a_killed_node_is_restarted_and_the_lockstep_run_resumes(tmp_path, ros_env, node,
-                                                                 resumed):
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LATE_ON, "--respawn")
+                                                                 resumed, controller):
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LATE_ON, *controller, "--respawn")
     assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
     time.sleep(0.5)
     pid = run.pid_of(node)
@@ -140,10 +141,14 @@ def test_a_killed_node_is_restarted_and_the_lockstep_run_resumes(tmp_path, ros_e
     paused_at = float(run.log(resumed[0]).split(resumed[1])[1].split(" s ")[0].split()[-1]) \
         if node == "smc_controller_node" else None
     assert paused_at is None or paused_at < 50.0  # in the open-loop phase, as intended
-    reference, _ = offline(tmp_path, "fig8a", *LATE_ON)
+    reference, _ = offline(tmp_path, "fig8a", *LATE_ON, *controller)
     m = run.metrics
     assert m["samples_received"] == m["commands_received"] == m["motor_torques_received"] == 6001
-    assert_same_samples(run.samples, reference, tolerance=1e-12)
+    if controller:
+        assert "is missing and a later one came" in run.log("smc_controller_node")
+    # (the restarted observer's estimate differs from the offline one by what is left
+    # of its start from rest: 1e-9 N m in the commands at 50 s, measured)
+    assert_same_samples(run.samples, reference, tolerance=1e-6 if controller else 1e-12)
 
 
 def test_stale_samples_make_the_realtime_controller_fall_back_and_resume(tmp_path, ros_env):
