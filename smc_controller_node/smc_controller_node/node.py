@@ -29,7 +29,6 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
-from rig_core.actuator import saturate
 from rig_core.control import (control_config, control_step, new_memory, record_command,
                               skip_sample)
 from rig_core.controller import initial_state, smc_step
@@ -39,6 +38,7 @@ from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
 from rig_ros.node_main import ReaderWatch, wait_for_all_readers
+from rig_ros.torque_log import TorqueLog
 
 PACKAGE = "smc_controller_node"
 
@@ -65,13 +65,9 @@ class SmcControllerNode(Node):
         self.next_index = None  # the index of the sample expected next
         if self.control.use_observer:
             self.estimate_pub = self.inbox.publisher(JointState, contract.BIT_ESTIMATE, qos)
-            self.motor_torques = {}      # stamp (ns) -> torque applied from it (N m)
-            self.newest_torque = None    # (stamp, torque) of the newest one received
-            # the converter model of our own commands: what a torque missed for good was
-            self.own_commands = collections.deque(
-                [self.params.controller.open_loop_torque_nm] * (self.control.delay_samples + 1),
-                maxlen=self.control.delay_samples + 1)
-            self.torques_missed = 0
+            self.torques = TorqueLog(self.h_ns, self.settings["time_mode"] == "lockstep",
+                                     self.control.converter, self.control.delay_samples,
+                                     self.params.controller.open_loop_torque_nm)
             # lockstep: the converter's torques run to the last command's stamp + its delay
             self.last_torque_stamp = (self.params.n_samples - 1
                                       + self.control.delay_samples) * self.h_ns
@@ -102,7 +98,7 @@ class SmcControllerNode(Node):
                   "bit_speed_source": self.params.controller.bit_speed_source,
                   **self.rejections.values()}
         if self.control.use_observer:
-            values["motor_torques_missed"] = self.torques_missed
+            values["motor_torques_missed"] = self.torques.missed
         if self.stale:
             return "warn", "no encoder samples: commanding the open-loop torque", values
         return ("warn" if self.rejections.total else "ok"), "running", values
@@ -134,9 +130,7 @@ class SmcControllerNode(Node):
             self.rejections(contract.MOTOR_TORQUE, f"a torque stamped {stamp / 1e9:.9f} s, off "
                             "the run's sample instants", "ignored")
             return
-        self.motor_torques[stamp] = msg.wrench.torque.z
-        if self.newest_torque is None or stamp >= self.newest_torque[0]:
-            self.newest_torque = (stamp, msg.wrench.torque.z)
+        self.torques.add(stamp, msg.wrench.torque.z)
         self.process_pending()
 
     def torque_before(self, stamp):
@@ -144,26 +138,14 @@ class SmcControllerNode(Node):
         while it may still come (lockstep)."""
         if self.processed == 0:
             return 0.0  # the observer's first sample needs none
-        wanted = stamp - self.h_ns
-        if wanted in self.motor_torques:
-            torque = self.motor_torques[wanted]
-        elif self.lockstep and (self.newest_torque is None or self.newest_torque[0] <= wanted):
-            return None
-        elif not self.lockstep and self.newest_torque is not None:
-            torque = self.newest_torque[1]  # realtime: the latest one
-        else:
-            # missed for good (it came before we subscribed: a restart): what the
-            # converter made of our command d samples before
-            self.torques_missed += 1
-            torque = saturate(self.own_commands[0], self.control.converter)
-            if self.torques_missed == 1:
-                self.get_logger().warning(
-                    f"{contract.MOTOR_TORQUE} stamped {wanted / 1e9:.6f} s is missing and a "
-                    "later one came (it was sent before this node subscribed): the observer "
-                    "takes what the converter made of our own command (counted on "
-                    "/diagnostics as motor_torques_missed)")
-        for old in [s for s in self.motor_torques if s <= wanted]:
-            del self.motor_torques[old]
+        missed = self.torques.missed
+        torque = self.torques.before(stamp)
+        if self.torques.missed == 1 and missed == 0:
+            self.get_logger().warning(
+                f"{contract.MOTOR_TORQUE} stamped {(stamp - self.h_ns) / 1e9:.6f} s is missing "
+                "and a later one came (it was sent before this node subscribed): the observer "
+                "takes what the converter made of our own command (counted on /diagnostics "
+                "as motor_torques_missed)")
         return torque
 
     def process_pending(self):
@@ -222,7 +204,7 @@ class SmcControllerNode(Node):
         if not recorded:
             record_command(self.memory, self.control, output.torque_nm)
         if self.estimate_pub is not None:
-            self.own_commands.append(output.torque_nm)
+            self.torques.sent(output.torque_nm)
         self.last_output = output
         command = contract.wrench_msg(stamp, output.torque_nm)
         self.command_pub.publish(command)
