@@ -53,7 +53,7 @@ class ControlConfig(NamedTuple):
 
 
 class ControlMemory(NamedTuple):
-    """The controller's arrays, updated in place (``counters``: [head, samples seen])."""
+    """The controller's arrays, updated in place."""
 
     commands: np.ndarray      # (d,) its last d commands, the oldest at head
     predictions: np.ndarray   # (d, 3) x^_{j+d|j} for the last d samples j, at j mod d
@@ -63,21 +63,20 @@ class ControlMemory(NamedTuple):
 
 def control_config(params):
     """ControlConfig of a RigParams."""
-    c = params.controller
-    model = params.predictor_plant_model()
-    o = params.observer
+    c, o = params.controller, params.observer
+    model, converter = params.predictor_plant_model(), params.converter_model()
     return ControlConfig(
         gains=params.smc_gains(), predictive=c.mode == "predictive",
         use_observer=c.bit_speed_source == "observer",
-        delay_samples=params.converter_model().delay_samples,
-        converter=params.converter_model(), model=model, bit=params.predictor_bit_model(),
+        delay_samples=converter.delay_samples, converter=converter,
+        model=model, bit=params.predictor_bit_model(),
         substeps=params.substeps, sample_period_s=params.run.sample_period_s,
         observer=design(model, params.run.sample_period_s, o.angle_noise_rad,
                         o.top_torque_noise_nm, o.bit_torque_step_nm))
 
 
 def new_memory(config):
-    """At switch-on of the run: the converter's line full of the open-loop torque (as
+    """At the start of the run: the converter's line full of the open-loop torque (as
     the converter's own), no predictions yet, the observer at rest."""
     d = max(config.delay_samples, 1)
     return ControlMemory(commands=np.full(d, config.gains.open_loop_torque_nm),
