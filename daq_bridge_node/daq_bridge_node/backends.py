@@ -166,6 +166,9 @@ class NidaqmxBackend:
     def open(self, write_safe=True):
         self.nidaqmx = nidaqmx = import_nidaqmx()
         c = importlib.import_module("nidaqmx.constants")
+        # load the compiled kernels now (numba's first call in a process takes ~0.5 s),
+        # not at the first sample, where it would hold up the sample clock
+        difference_velocity(counts_to_angle_rad(0, 1), 0.0, self.h_s)
         cfg, rate_hz = self.config, 1.0 / self.h_s
         what = "creating the analog-input task"
         try:
