@@ -161,3 +161,17 @@ def torque_problem(msg, limits):
     if abs(torque) > limits.max_torque_nm:
         return f"a torque of {torque:g} N m, beyond limits.max_torque_nm = {limits.max_torque_nm:g} N m"
     return None
+
+
+def last_torque_stamp_ns(params, sample_period_ns):
+    """Lockstep: the stamp of the run's last motor torque, the last command's stamp plus
+    the converter's delay."""
+    return (params.n_samples - 1 + params.converter_model().delay_samples) * sample_period_ns
+
+
+def torque_stamp_problem(stamp_ns, sample_period_ns, last_stamp_ns):
+    """Lockstep: what is wrong with a motor torque's stamp (off the run's sample
+    instants, or after its last one), or None."""
+    if stamp_ns % sample_period_ns or stamp_ns > last_stamp_ns:
+        return f"a torque stamped {stamp_ns / 1e9:.9f} s, off the run's sample instants"
+    return None

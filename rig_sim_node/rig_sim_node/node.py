@@ -66,9 +66,7 @@ class RigSimNode(Node):
         self.stamp = 0            # the sample in progress (ns)
         self.waiting = False
         self.republished = 0
-        # lockstep: the converter's torques run to the last command's stamp + its delay
-        self.last_torque_stamp = ((self.params.n_samples - 1)
-                                  + self.delay_samples) * self.h_ns
+        self.last_torque_stamp = contract.last_torque_stamp_ns(self.params, self.h_ns)
 
     def status(self):
         waiting = f"waiting for {contract.MOTOR_TORQUE} stamped {self.stamp / 1e9:.6f} s"
@@ -87,9 +85,9 @@ class RigSimNode(Node):
         if self.settings["time_mode"] == "lockstep":
             if stamp < self.stamp:
                 return  # a repeat of a torque already applied (a restarted converter)
-            if stamp % self.h_ns or stamp > self.last_torque_stamp:
-                self.rejections(contract.MOTOR_TORQUE, f"a torque stamped {stamp / 1e9:.9f} s, "
-                                "off the run's sample instants", "ignored")
+            problem = contract.torque_stamp_problem(stamp, self.h_ns, self.last_torque_stamp)
+            if problem:
+                self.rejections(contract.MOTOR_TORQUE, problem, "ignored")
                 return
         self.torques[stamp] = msg.wrench.torque.z
         self.newest_torque = max(self.newest_torque, stamp)

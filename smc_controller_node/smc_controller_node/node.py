@@ -68,9 +68,7 @@ class SmcControllerNode(Node):
             self.torques = TorqueLog(self.h_ns, self.settings["time_mode"] == "lockstep",
                                      self.control.converter, self.control.delay_samples,
                                      self.params.controller.open_loop_torque_nm)
-            # lockstep: the converter's torques run to the last command's stamp + its delay
-            self.last_torque_stamp = (self.params.n_samples - 1
-                                      + self.control.delay_samples) * self.h_ns
+            self.last_torque_stamp = contract.last_torque_stamp_ns(self.params, self.h_ns)
         self.create_service(SetBool, "~/enable", self.on_enable)
         self.smc = initial_state()
         self.on = None          # current switch state
@@ -126,9 +124,10 @@ class SmcControllerNode(Node):
                             "previous torque)")
             return
         stamp = contract.from_stamp(msg.header.stamp)
-        if self.lockstep and (stamp % self.h_ns or stamp > self.last_torque_stamp):
-            self.rejections(contract.MOTOR_TORQUE, f"a torque stamped {stamp / 1e9:.9f} s, off "
-                            "the run's sample instants", "ignored")
+        problem = self.lockstep and contract.torque_stamp_problem(stamp, self.h_ns,
+                                                                  self.last_torque_stamp)
+        if problem:
+            self.rejections(contract.MOTOR_TORQUE, problem, "ignored")
             return
         self.torques.add(stamp, msg.wrench.torque.z)
         self.process_pending()
