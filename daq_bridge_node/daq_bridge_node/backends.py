@@ -13,7 +13,6 @@ ModelBackend is the core's plant and converter emulator in-process; NidaqmxBacke
 the NI DAQ of the rig. Both are ROS-free.
 """
 
-import collections
 import importlib
 import math
 import time
@@ -21,7 +20,8 @@ from typing import NamedTuple, Optional
 
 from rig_core.actuator import converter_output, converter_step, new_delay_line
 from rig_core.plant import plant_step, rest_state, torque_on_bit
-from rig_core.sensors import Instruments, counts_to_angle_rad, difference_velocity, linear
+from rig_core.sensors import (Instruments, counts_to_angle_rad, linear, new_angle_history,
+                              window_velocity)
 
 
 class DaqError(RuntimeError):
@@ -144,11 +144,10 @@ class NidaqmxBackend:
     def __init__(self, config, sample_period_s, safe_torque_nm=None, velocity_window_samples=1):
         self.config = config
         self.h_s = sample_period_s
-        self.window = int(velocity_window_samples)
+        self.window_samples = velocity_window_samples
         self.safe_torque_nm = config.safety.safe_torque_nm if safe_torque_nm is None else safe_torque_nm
         self.tasks = []
         self.written_nm = None
-        self.previous = None
         self.late_samples = 0
         self.last_raw = {}
         self.estimate_nm = None
@@ -166,9 +165,11 @@ class NidaqmxBackend:
     def open(self, write_safe=True):
         self.nidaqmx = nidaqmx = import_nidaqmx()
         c = importlib.import_module("nidaqmx.constants")
+        self.history = new_angle_history(self.window_samples)  # [top, bit] angles
+        self.samples_read = 0
         # load the compiled kernels now (numba's first call in a process takes ~0.5 s),
         # not at the first sample, where it would hold up the sample clock
-        difference_velocity(counts_to_angle_rad(0, 1), 0.0, self.h_s)
+        window_velocity(counts_to_angle_rad(0, 1), new_angle_history(1), 0, 0, self.h_s)
         cfg, rate_hz = self.config, 1.0 / self.h_s
         what = "creating the analog-input task"
         try:
@@ -246,12 +247,10 @@ class NidaqmxBackend:
         self.last_raw.update({f"{name}_v": value for name, value in volts.items()})
         angles = {name: counts_to_angle_rad(counts[name], encoder.counts_per_rev)
                   for name, encoder in self.config.encoders.items()}
-        if self.previous is None:  # before the first sample: where it started
-            self.previous = collections.deque([angles] * self.window, maxlen=self.window)
-        oldest = self.previous[0]
-        velocity = {name: difference_velocity(angles[name], oldest[name], self.window * self.h_s)
-                    for name in angles}
-        self.previous.append(angles)
+        velocity = {name: window_velocity(angles[name], self.history, row, self.samples_read,
+                                          self.h_s)
+                    for row, name in enumerate(("top_drive", "bit"))}
+        self.samples_read += 1
         scaled = {name: linear(volts[name], channel.units_per_volt, channel.offset)
                   for name, channel in self._analog_inputs()}
         self.estimate_nm = scaled.get("torque_estimate")

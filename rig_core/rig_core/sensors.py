@@ -61,24 +61,33 @@ class EncoderModel(NamedTuple):
     window_samples: int      # velocity from counts this many periods apart
 
 
-def new_angle_history(model):
+def new_angle_history(window_samples):
     """Measured angles of the last W samples, [top, bit] x W; the first sample fills it."""
-    return np.full((2, max(model.window_samples, 1)), np.nan)
+    return np.full((2, max(int(window_samples), 1)), np.nan)
 
 
 @njit
-def _encoder(angle_rad, speed_rad_s, history, row, slot, model, sample_period_s):
+def window_velocity(angle_rad, history, row, sample, sample_period_s):
+    """Velocity (rad/s) from the angle now and the one W = history.shape[1] samples
+    before (before the first sample: where it started); ``history[row]``
+    (new_angle_history) is updated in place, one call per sample in order."""
+    window = history.shape[1]
+    slot = sample % window
+    oldest = history[row, slot]
+    if math.isnan(oldest):
+        history[row, :] = angle_rad
+        oldest = angle_rad
+    history[row, slot] = angle_rad
+    return difference_velocity(angle_rad, oldest, window * sample_period_s)
+
+
+@njit
+def _encoder(angle_rad, speed_rad_s, history, row, sample, model, sample_period_s):
     if not model.quantised:
         return angle_rad, speed_rad_s
     measured = counts_to_angle_rad(angle_to_counts(angle_rad, model.counts_per_rev),
                                    model.counts_per_rev)
-    oldest = history[row, slot]
-    if math.isnan(oldest):  # before the first sample: at rest where it started
-        history[row, :] = measured
-        oldest = measured
-    history[row, slot] = measured
-    return measured, difference_velocity(measured, oldest,
-                                         model.window_samples * sample_period_s)
+    return measured, window_velocity(measured, history, row, sample, sample_period_s)
 
 
 @njit
@@ -86,9 +95,8 @@ def measure_encoders(theta_t, theta_b, omega_t, omega_b, history, sample, model,
                      sample_period_s):
     """(th_t, th_b, w_t, w_b) as the encoders give them at sample index ``sample``;
     ``history`` (new_angle_history) is updated in place, one call per sample in order."""
-    slot = sample % history.shape[1]
-    th_t, w_t = _encoder(theta_t, omega_t, history, 0, slot, model, sample_period_s)
-    th_b, w_b = _encoder(theta_b, omega_b, history, 1, slot, model, sample_period_s)
+    th_t, w_t = _encoder(theta_t, omega_t, history, 0, sample, model, sample_period_s)
+    th_b, w_b = _encoder(theta_b, omega_b, history, 1, sample, model, sample_period_s)
     return th_t, th_b, w_t, w_b
 
 
@@ -100,11 +108,11 @@ class Instruments:
     def __init__(self, params):
         self.params = params
         self.encoders = encoder_model(params)
-        self.history = new_angle_history(self.encoders)
+        self.history = new_angle_history(self.encoders.window_samples)
         self.daq = params.sensors.model == "daq"
         self.noise = np.random.default_rng(int(params.sensors.noise_seed))
         self.sample = 0
-        measure_encoders(0.0, 0.0, 0.0, 0.0, new_angle_history(self.encoders), 0,
+        measure_encoders(0.0, 0.0, 0.0, 0.0, new_angle_history(self.encoders.window_samples), 0,
                          self.encoders, 1.0)  # load the kernel now
 
     def read(self, state, torque_on_bit_nm, weight_on_bit_n):

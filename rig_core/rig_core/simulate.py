@@ -128,7 +128,7 @@ def simulate(params):
           schedule_mask(params.controller.on_intervals_s, h, n),
           new_delay_line(converter, params.controller.open_loop_torque_nm),
           h, params.substeps, params.plant_model(), params.bit_model(), control,
-          new_memory(control), converter, encoders, new_angle_history(encoders), out)
+          new_memory(control), converter, encoders, new_angle_history(encoders.window_samples), out)
     return Trajectory(*(out[:, i].copy() for i in range(len(COLUMNS))))
 
 

@@ -17,7 +17,7 @@ COUNT_RAD = 2 * math.pi / 2000  # 500 pulses per revolution, X4
 def measured(run, p):
     """What the encoders read from an offline run, sample by sample."""
     model = sensors.encoder_model(p)
-    history = sensors.new_angle_history(model)
+    history = sensors.new_angle_history(model.window_samples)
     return np.array([sensors.measure_encoders(*x, history, k, model, H_S) for k, x in enumerate(
         zip(run.theta_t_rad, run.theta_b_rad, run.omega_t_rad_s, run.omega_b_rad_s))])
 

@@ -22,7 +22,7 @@ def reference():
     _, p = scenarios.resolve("fig8a", [], [s for s in ISSUE7 if s != "--set"], 40.0)
     run = simulate.simulate(p)
     model = sensors.encoder_model(p)
-    history = sensors.new_angle_history(model)
+    history = sensors.new_angle_history(model.window_samples)
     measured = np.array([sensors.measure_encoders(*x, history, k, model, p.run.sample_period_s)
                          for k, x in enumerate(zip(run.theta_t_rad, run.theta_b_rad,
                                                    run.omega_t_rad_s, run.omega_b_rad_s))])
