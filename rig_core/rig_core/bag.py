@@ -247,10 +247,15 @@ def bag_files(path):
     meta = read_metadata(path)
     if meta is not None:
         return [path / p for p in meta["relative_file_paths"]]
-    files = sorted(path.glob("*.mcap"), key=lambda p: (len(p.name), p.name))
+    files = mcap_files(path)
     if not files:
         raise BagError(f"{path}: neither {METADATA_FILE} nor .mcap files")
     return files
+
+
+def mcap_files(directory):
+    """The .mcap files in a directory, in split order (name_0, name_1, ..., name_10)."""
+    return sorted(Path(directory).glob("*.mcap"), key=lambda p: (len(p.name), p.name))
 
 
 def read_metadata(path):
@@ -428,12 +433,17 @@ def _file_table(file_path, problems):
     return (table, *span)
 
 
+def _add_counts(total, table):
+    """Add one file's {topic: (type, qos, count)} into ``total``."""
+    for topic, (kind, qos, count) in table.items():
+        total[topic] = (kind, qos, total.get(topic, (kind, qos, 0))[2] + count)
+
+
 def topic_table(path, damage=None):
     """{topic: (type, offered_qos_profiles YAML, count)} of every file."""
     table, problems = {}, []
     for file_path in bag_files(path):
-        for topic, (kind, qos, count) in _file_table(file_path, problems)[0].items():
-            table[topic] = (kind, qos, table.get(topic, (kind, qos, 0))[2] + count)
+        _add_counts(table, _file_table(file_path, problems)[0])
     check_damage(damage, problems)
     return table
 
@@ -445,8 +455,7 @@ def info(path, damage=None):
     topics, problems = {}, []
     for file_path in files:
         table, s, e = _file_table(file_path, problems)
-        for topic, (kind, qos, count) in table.items():
-            topics[topic] = (kind, qos, topics.get(topic, (kind, qos, 0))[2] + count)
+        _add_counts(topics, table)
         if s is not None:
             start = s if start is None else min(start, s)
             end = e if end is None else max(end, e)
@@ -531,18 +540,18 @@ def recover(path):
     directory = Path(path)
     if not directory.is_dir():
         raise BagError(f"{directory}: not a bag directory")
-    files = sorted(directory.glob("*.mcap"), key=lambda p: (len(p.name), p.name))
+    files = mcap_files(directory)
     if not files:
         raise BagError(f"{directory}: no .mcap files to recover")
     topics, rows, custom, report = {}, [], {}, {"bag": str(directory), "files": []}
     for file_path in files:
         stream = FileStream(file_path)
         messages = list(stream.messages())
+        times = [m.log_time for _, _, m in messages]
         custom = custom or stream.metadata.get(RUN_METADATA_RECORD, {})
         entry = {"file": file_path.name, "intact": not stream.problems,
                  "messages": len(messages), "lost": list(stream.problems),
-                 "last_log_time_ns": max((m.log_time for _, _, m in messages), default=None),
-                 "per_topic": {}}
+                 "last_log_time_ns": max(times, default=None), "per_topic": {}}
         file_topics = {}
         for schema, channel, _ in messages:
             if channel.topic not in file_topics:
@@ -569,7 +578,6 @@ def recover(path):
         for name, topic in file_topics.items():
             known = topics.setdefault(name, TopicInfo(**{**topic.__dict__, "message_count": 0}))
             known.message_count += entry["per_topic"][name]
-        times = [m.log_time for _, _, m in messages]
         start = min(times) if times else 0
         rows.append((file_path.name, start, (max(times) - start) if times else 0, len(messages)))
         report["files"].append(entry)
