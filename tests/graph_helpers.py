@@ -12,6 +12,7 @@ import numpy as np
 from helpers import ROOT
 
 _domains = itertools.count()
+LOG_TAIL_LINES = 12
 
 
 def new_domain_id():
@@ -28,7 +29,13 @@ class GraphRun:
         self.stdout = self.stderr = ""
 
     def wait(self, timeout=240):
+        """run_rig.sh's exit code; when it failed, its stderr ends with the last lines
+        of each node's log (what a failed CI run leaves to read)."""
         self.stdout, self.stderr = self.process.communicate(timeout=timeout)
+        if self.process.returncode != 0:
+            for path in sorted(self.out_dir.glob("*.log")):
+                tail = path.read_text(errors="replace").splitlines()[-LOG_TAIL_LINES:]
+                self.stderr += f"\n== the end of {path.name}\n" + "\n".join(tail)
         return self.process.returncode
 
     @property

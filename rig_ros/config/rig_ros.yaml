@@ -8,4 +8,7 @@ rig_monitor:
     metrics_path: ""           # write the metrics (JSON) here; also printed on stdout
     samples_path: ""           # write every sample (CSV) here
     grace_s: 1.0               # realtime: end this long (+ the converter delay) after the last sample
+    lockstep_grace_s: 5.0      # lockstep: once the last sample is in, end after this long without
+                               # a message (above Fast DDS's 3 s heartbeat, which paces the repair
+                               # of a message lost on the way)
     diagnostics_period_s: 1.0  # wall s between /diagnostics messages

@@ -2,6 +2,11 @@
 during a run and computes the run's metrics from them (the keys of
 ``rigctl simulate --json``), so that a graph run is judged by what went over the
 topics. Optionally writes every sample as CSV.
+
+Lockstep, it ends with every sample, command and torque, or, once the last sample is
+in, after lockstep_grace_s without a message: what a node killed mid-run had sent and
+not yet delivered (DDS keeps it in the writer only) never comes, and is reported as
+missing instead of stalling the run.
 """
 
 import json
@@ -45,6 +50,7 @@ class RigMonitor(Node):
         self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, qos)
         self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, self.on_motor, qos)
         self.started = self.last = None
+        self.last_message_s = time.monotonic()  # of any topic
 
     def row(self, stamp_ns):
         if self.first_stamp is None:
@@ -58,6 +64,7 @@ class RigMonitor(Node):
     # A sample, command or torque that comes again (after a node restart) overwrites
     # its row and is counted once; bad input is left out and counted.
     def on_encoders(self, msg):
+        self.last_message_s = time.monotonic()
         if contract.encoders_problem(msg, self.params.limits):
             self.counts["rejected"] += 1
             return
@@ -71,6 +78,7 @@ class RigMonitor(Node):
                                    omega_b)
 
     def on_torque(self, msg, column, kind):
+        self.last_message_s = time.monotonic()
         if contract.torque_problem(msg, self.params.limits):
             self.counts["rejected"] += 1
             return
@@ -95,7 +103,10 @@ class RigMonitor(Node):
 
     def run(self):
         if self.settings["time_mode"] == "lockstep":
-            self.inbox.spin_until(self.complete)
+            last_sample = self.n - 1
+            self.inbox.spin_until(lambda: self.complete() or (
+                not np.isnan(self.samples[last_sample, 0])
+                and time.monotonic() - self.last_message_s > self.settings["lockstep_grace_s"]))
         else:  # until shut down, every sample and torque, or a grace period of silence
             grace_s = self.settings["grace_s"] + self.params.actuator.delay_s
             self.inbox.spin_until(lambda: self.complete() or (
@@ -109,6 +120,13 @@ class RigMonitor(Node):
         if not len(rows):
             self.get_logger().error("no samples received")
             return
+        missing = {name: int(np.isnan(rows[:, column]).sum())
+                   for name, column in (("commands", 5), ("motor torques", 6))}
+        if any(missing.values()):
+            self.get_logger().warning(
+                "missing after the last sample: " + ", ".join(f"{count} {name}" for name, count
+                                                              in missing.items())
+                + " (sent by a node killed mid-run and not delivered before it died?)")
         torque = rows[:, 6].copy()
         # A sample whose applied torque never came (end of a realtime run): hold the last.
         for i in range(len(torque)):

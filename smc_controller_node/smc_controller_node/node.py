@@ -37,7 +37,7 @@ from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import ReaderWatch, wait_for_all_readers
+from rig_ros.node_main import ReaderWatch, wait_for_all_readers, wait_for_writers
 from rig_ros.torque_log import TorqueLog
 
 PACKAGE = "smc_controller_node"
@@ -82,6 +82,7 @@ class SmcControllerNode(Node):
         self.lockstep = self.settings["time_mode"] == "lockstep"
         self.history = collections.deque(maxlen=self.settings["resend_samples"])
         self.samples = 0
+        self.repeats = 0  # samples that came again, answered again
         self.last_sample_s = None  # wall time of the last valid sample (realtime)
         self.stale = False
         self.stale_episodes = 0
@@ -92,6 +93,7 @@ class SmcControllerNode(Node):
     def status(self):
         values = {"time_mode": self.settings["time_mode"], "samples": self.samples,
                   "smc_on": self.on, "stale_episodes": self.stale_episodes,
+                  "samples_repeated": self.repeats,
                   "mode": self.params.controller.mode,
                   "bit_speed_source": self.params.controller.bit_speed_source,
                   **self.rejections.values()}
@@ -150,20 +152,31 @@ class SmcControllerNode(Node):
     def process_pending(self):
         """Samples in the order they came, each once the observer has the motor torque
         of the period before it (at once without the observer). A bad sample in the
-        sequence costs the observer its correction (control.skip_sample); one off the
-        sequence (a stray message) is answered and changes nothing."""
+        sequence costs the observer its correction (control.skip_sample). A repeat of a
+        sample already answered (published again to a new reader) gets the same command
+        again; a stray one, stamped ahead of the sequence in lockstep, is rejected. Both
+        are answered and change nothing."""
         while self.pending:
             msg = self.pending[0]
             stamp = contract.from_stamp(msg.header.stamp)
             problem = contract.encoders_problem(msg, self.params.limits)
-            in_sequence = self.next_index is None or self.sample_index(stamp) == self.next_index
+            index = self.sample_index(stamp)
+            # (realtime: a later sample than expected means lost ones, and resumes there)
+            in_sequence = self.next_index is None or index == self.next_index or (
+                index > self.next_index and not self.lockstep)
             torque = 0.0
             if in_sequence and self.control.use_observer:
                 torque = self.torque_before(stamp)
                 if torque is None:
                     return
             self.pending.popleft()
-            if not problem:
+            if not in_sequence:
+                if not problem and index < self.next_index:
+                    self.answer_repeat(stamp)
+                    continue
+                problem = problem or (f"a sample stamped {stamp / 1e9:.6f} s, ahead of the "
+                                      f"one expected next ({self.next_index * self.h_s:.6f} s)")
+            elif not problem:
                 self.samples += 1
                 self.process(msg, torque)
                 continue
@@ -171,8 +184,20 @@ class SmcControllerNode(Node):
             if in_sequence:
                 skip_sample(self.memory, self.control, torque, self.last_output.torque_nm)
                 self.processed += 1
-                self.next_index = self.sample_index(stamp) + 1
-            self.publish(stamp, self.last_output, recorded=True)
+                self.next_index = index + 1
+                self.publish(stamp, self.last_output, recorded=True)
+            else:
+                self.send(stamp, self.last_output, keep=False)
+
+    def answer_repeat(self, stamp):
+        """The command made for the sample stamped ``stamp`` again (or the last one, if it
+        is no longer kept)."""
+        self.repeats += 1
+        for command in self.history:
+            if contract.from_stamp(command.header.stamp) == stamp:
+                self.command_pub.publish(command)
+                return
+        self.send(stamp, self.last_output, keep=False)
 
     def process(self, msg, previous_motor_torque_nm):
         stamp, theta_t, theta_b, omega_t, omega_b = contract.read_encoders(msg)
@@ -199,16 +224,22 @@ class SmcControllerNode(Node):
             self.estimate_pub.publish(contract.bit_estimate_msg(stamp, self.memory.estimate))
 
     def publish(self, stamp, output, recorded=False):
-        """Send a command (``recorded``: it is in the controller's line already)."""
+        """Send the command of a sample of the sequence (``recorded``: it is in the
+        controller's line already)."""
         if not recorded:
             record_command(self.memory, self.control, output.torque_nm)
         if self.estimate_pub is not None:
             self.torques.sent(output.torque_nm)
         self.last_output = output
+        self.send(stamp, output)
+
+    def send(self, stamp, output, keep=True):
+        """Publish a command and the controller's state (``keep``: among those resent to
+        a restarted converter)."""
         command = contract.wrench_msg(stamp, output.torque_nm)
         self.command_pub.publish(command)
         self.state_pub.publish(contract.controller_state_msg(stamp, output))
-        if self.lockstep:
+        if self.lockstep and keep:
             self.history.append(command)
 
     def check_readers(self):
@@ -242,12 +273,15 @@ class SmcControllerNode(Node):
 
     def run(self):
         # Take samples only once our commands have their readers (see actuator_node).
+        # With the observer, also once the converter's torques reach us.
         publishers = [self.command_pub, self.state_pub]
+        torque_sub = None
         if self.estimate_pub is not None:
             publishers.append(self.estimate_pub)
-            self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, self.on_motor_torque,
-                                 self.qos)
-        if not wait_for_all_readers(self, publishers, self.settings["expected_readers"]):
+            torque_sub = self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE,
+                                              self.on_motor_torque, self.qos)
+        if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"])
+                and (torque_sub is None or wait_for_writers(self, torque_sub, 1))):
             return 0
         self.new_readers = ReaderWatch(self.command_pub, self.settings["reader_check_period_s"])
         self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, self.qos)

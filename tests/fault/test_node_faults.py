@@ -22,6 +22,7 @@ FAR_STAMP_NS = 10_000 * 10**9  # far after any run: bad input must not meet real
 # fig8a with the SMC switched on late, so that a fault early in the run meets the
 # open-loop phase, where a restarted controller's fresh integrals change nothing
 LATE_ON = ("--set", "controller.on_intervals_s=[[50.0, .inf]]")
+EARLY_ON = ("--set", "controller.on_intervals_s=[[1.0, .inf]]")
 # the controller of issue 7 as well: its observer waits for motor torques, and a stray
 # sample must not disturb its predictions or its estimate
 ISSUE7_CONTROLLER = ("--set", "controller.mode=predictive",
@@ -124,7 +125,7 @@ def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_
 @pytest.mark.parametrize("node, resumed, controller", [
     ("smc_controller_node", ("rig_sim_node", "publishing again"), ()),
     ("actuator_node", ("smc_controller_node", "publishing the last"), ()),
-    # the restarted observer has missed the motor torques sent before it subscribed,
+    # the restarted observer gets again the motor torques sent before it subscribed,
     # and starts from rest: it converges long before the SMC is switched on
     ("smc_controller_node", ("rig_sim_node", "publishing again"), ISSUE7_CONTROLLER),
 ], ids=["controller", "converter", "predictive-observer-controller"])
@@ -143,12 +144,45 @@ def test_a_killed_node_is_restarted_and_the_lockstep_run_resumes(tmp_path, ros_e
     assert paused_at is None or paused_at < 50.0  # in the open-loop phase, as intended
     reference, _ = offline(tmp_path, "fig8a", *LATE_ON, *controller)
     m = run.metrics
-    assert m["samples_received"] == m["commands_received"] == m["motor_torques_received"] == 6001
-    if controller:
-        assert "is missing and a later one came" in run.log("smc_controller_node")
+    assert m["samples_received"] == 6001
+    if controller:  # the converter's torques the new observer had missed
+        assert "a new reader of /rig/motor_torque: publishing the last" in run.log("actuator_node")
+    # What the killed node had sent and not yet delivered to the monitor died with it
+    # (DDS keeps it in the writer only; seen: 211 commands when the monitor lagged):
+    # the monitor says so, and it is one stretch before the restart.
+    samples = run.samples
+    lost = np.isnan(samples["command_torque_nm"]) | np.isnan(samples["motor_torque_nm"])
+    if lost.any():
+        assert "missing after the last sample" in run.log("rig_monitor")
+        first, last = np.flatnonzero(lost)[[0, -1]]
+        assert lost.sum() == last - first + 1 and samples["time_s"][last] < 50.0
+    assert m["commands_received"] == 6001 - np.isnan(samples["command_torque_nm"]).sum()
+    assert m["motor_torques_received"] == 6001 - np.isnan(samples["motor_torque_nm"]).sum()
     # (the restarted observer's estimate differs from the offline one by what is left
     # of its start from rest: 1e-9 N m in the commands at 50 s, measured)
-    assert_same_samples(run.samples, reference, tolerance=1e-6 if controller else 1e-12)
+    assert_same_samples(samples[~lost], reference[~lost], tolerance=1e-6 if controller else 1e-12)
+
+
+def test_a_reader_joining_mid_run_gets_repeats_that_change_nothing(tmp_path, ros_env):
+    """A new reader of /rig/encoders mid-run (a recorder started late) makes the
+    simulator publish again the samples whose torques have not come: the controller
+    has answered some of them already, and answers those again with the same command."""
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *EARLY_ON, *ISSUE7_CONTROLLER)
+    injector = Injector(int(ros_env["ROS_DOMAIN_ID"]))
+    try:
+        assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
+        time.sleep(1.0)  # into the run, the SMC on (its integrals would take a repeat in)
+        injector.node.create_subscription(JointState, contract.ENCODERS, lambda msg: None,
+                                          contract.rig_qos())
+        injector.spin_while(run.process)
+    finally:
+        injector.close()
+    assert run.wait() == 0, run.stderr
+    assert "a new reader of /rig/encoders: publishing again" in run.log("rig_sim_node")
+    controller = {kv.key: kv.value for kv in injector.statuses["/smc_controller_node"].values}
+    assert int(controller["samples_repeated"]) >= 1
+    reference, _ = offline(tmp_path, "fig8a", *EARLY_ON, *ISSUE7_CONTROLLER)
+    assert_same_samples(run.samples, reference, tolerance=1e-12)
 
 
 def test_stale_samples_make_the_realtime_controller_fall_back_and_resume(tmp_path, ros_env):
