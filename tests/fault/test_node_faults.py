@@ -2,6 +2,7 @@
 lockstep, stale samples in realtime, a bad parameter file. Each injects the fault
 into a running graph and checks what the nodes did and that the run went on."""
 
+import json
 import math
 import os
 import signal
@@ -49,28 +50,29 @@ class Injector:
         for status in msg.status:
             self.statuses[status.name] = status
 
-    def spin_while(self, process):
-        while process.poll() is None:
+    def spin_while(self, process, timeout_s=300):
+        end = time.monotonic() + timeout_s
+        while process.poll() is None and time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.05)
 
-    def wait_for_readers(self, timeout_s=60):
+    def wait_for_readers(self, timeout_s=60, minimum=2):
         """Until every reader of each topic (its node in the loop and rig_monitor) has
         matched: a volatile reader misses what was published before."""
         end = time.monotonic() + timeout_s
         while time.monotonic() < end:
-            if all(p.get_subscription_count() >= 2 for p in self.pubs.values()):
+            if all(p.get_subscription_count() >= minimum for p in self.pubs.values()):
                 return True
             time.sleep(0.05)
         return False
 
-    def encoders(self, positions, velocities):
+    def encoders(self, positions, velocities, stamp_ns=FAR_STAMP_NS):
         msg = JointState(name=contract.JOINTS[:len(positions)], position=positions,
                          velocity=velocities)
-        msg.header.stamp = contract.to_stamp(FAR_STAMP_NS)
+        msg.header.stamp = contract.to_stamp(stamp_ns)
         self.pubs[contract.ENCODERS].publish(msg)
 
-    def torque(self, topic, value):
-        self.pubs[topic].publish(contract.wrench_msg(FAR_STAMP_NS, value))
+    def torque(self, topic, value, stamp_ns=FAR_STAMP_NS):
+        self.pubs[topic].publish(contract.wrench_msg(stamp_ns, value))
 
     def close(self):
         for publisher in self.pubs.values():
@@ -183,6 +185,43 @@ def test_a_reader_joining_mid_run_gets_repeats_that_change_nothing(tmp_path, ros
     assert int(controller["samples_repeated"]) >= 1
     reference, _ = offline(tmp_path, "fig8a", *EARLY_ON, *ISSUE7_CONTROLLER)
     assert_same_samples(run.samples, reference, tolerance=1e-12)
+
+
+def test_the_lockstep_monitor_reports_what_never_came_instead_of_waiting_for_it(tmp_path,
+                                                                               ros_env):
+    """A command lost with a node killed mid-run: once the last sample is in and nothing
+    has come for lockstep_grace_s, the monitor ends, saying what is missing."""
+    params = tmp_path / "params.yaml"
+    subprocess.run(["rigctl", "params", "--scenario", "fig3", "--duration", "0.1",
+                    "--ros-file", str(params)], check=True)
+    samples_csv = tmp_path / "samples.csv"
+    monitor = subprocess.Popen(
+        ["ros2", "run", "rig_ros", "rig_monitor", "--ros-args", "--params-file", str(params),
+         "-p", "time_mode:=lockstep", "-p", "lockstep_grace_s:=1.0",
+         "-p", f"samples_path:={samples_csv}"],
+        env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    injector = Injector(int(ros_env["ROS_DOMAIN_ID"]))
+    lost_sample = 4
+    try:
+        assert injector.wait_for_readers(minimum=1)
+        for k in range(11):  # 0.1 s at 100 Hz
+            stamp_ns = k * 10**7
+            injector.encoders([0.1 * k, 0.1 * k], [3.0, 3.0], stamp_ns)
+            injector.torque(contract.MOTOR_TORQUE, 40.0, stamp_ns)
+            if k != lost_sample:
+                injector.torque(contract.TORQUE_COMMAND, 40.0, stamp_ns)
+        injector.spin_while(monitor, timeout_s=20)
+        out, err = monitor.communicate(timeout=10)
+    finally:
+        injector.close()
+        monitor.kill()
+    assert monitor.returncode == 0, err
+    metrics = json.loads(out.splitlines()[-1])
+    assert (metrics["samples_received"], metrics["commands_received"],
+            metrics["motor_torques_received"]) == (11, 10, 11)
+    assert "missing after the last sample: 1 commands, 0 motor torques" in err
+    commands = np.genfromtxt(samples_csv, delimiter=",", names=True)["command_torque_nm"]
+    assert np.flatnonzero(np.isnan(commands)).tolist() == [lost_sample]
 
 
 def test_stale_samples_make_the_realtime_controller_fall_back_and_resume(tmp_path, ros_env):
