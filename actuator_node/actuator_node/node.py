@@ -25,7 +25,7 @@ from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import ReaderWatch, wait_for_all_readers
+from rig_ros.node_main import Resender, wait_for_all_readers
 
 PACKAGE = "actuator_node"
 
@@ -45,7 +45,8 @@ class ActuatorNode(Node):
                          else round(self.params.actuator.delay_s * 1e9))
         self.motor_pub = self.inbox.publisher(WrenchStamped, contract.MOTOR_TORQUE, qos)
         self.pending = collections.deque()  # realtime: (due stamp ns, command N m)
-        self.recent = collections.deque(maxlen=self.settings["resend_samples"])  # lockstep
+        self.resender = Resender(self, self.motor_pub, self.settings["resend_samples"],
+                                 self.settings["reader_check_period_s"], "torques")
         self.started = False
         self.last_command = self.params.controller.open_loop_torque_nm
         self.commands = 0
@@ -63,17 +64,7 @@ class ActuatorNode(Node):
         torque = contract.wrench_msg(stamp_ns, saturate(command_nm, self.model))
         self.motor_pub.publish(torque)
         if self.lockstep:
-            self.recent.append(torque)
-
-    def check_readers(self):
-        """Lockstep: a new reader of our torques gets the recent ones again (it matched
-        after they were sent, and a volatile writer does not send them by itself)."""
-        if self.new_readers.appeared() and self.recent:
-            self.get_logger().warning(
-                f"a new reader of {contract.MOTOR_TORQUE}: publishing the last "
-                f"{len(self.recent)} torques again")
-            for torque in self.recent:
-                self.motor_pub.publish(torque)
+            self.resender.messages.append(torque)
 
     def on_command(self, msg):
         command, stamp = msg.wrench.torque.z, contract.from_stamp(msg.header.stamp)
@@ -99,12 +90,12 @@ class ActuatorNode(Node):
         # downstream when the controller sees us (and the simulator the controller).
         if not wait_for_all_readers(self, [self.motor_pub], self.settings["expected_readers"]):
             return 0
-        self.new_readers = ReaderWatch(self.motor_pub, self.settings["reader_check_period_s"])
+        self.resender.start()
         self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, self.qos)
         while self.inbox.ok():
             self.diagnostics.tick()
             if self.lockstep:
-                self.check_readers()
+                self.resender.check()
             if self.lockstep or not self.pending:
                 self.inbox.spin_once()
                 continue

@@ -1,5 +1,6 @@
 """The parts every rig node shares: main(), and waiting for its readers."""
 
+import collections
 import gc
 import signal
 import sys
@@ -170,3 +171,26 @@ class ReaderWatch:
         readers = self.publisher.get_subscription_count()
         grew, self.readers = readers > self.readers, readers
         return grew
+
+
+class Resender:
+    """The last ``keep`` messages sent on ``publisher``, published again when a new
+    reader appears (lockstep: a node restarted mid-run matched after they were sent,
+    and a volatile writer does not send them by itself). ``what``: their name in the
+    log. Watches from start(), once the expected readers are there."""
+
+    def __init__(self, node, publisher, keep, period_s, what):
+        self.node, self.publisher, self.period_s, self.what = node, publisher, period_s, what
+        self.messages = collections.deque(maxlen=keep)
+        self.watch = None
+
+    def start(self):
+        self.watch = ReaderWatch(self.publisher, self.period_s)
+
+    def check(self):
+        if self.watch is not None and self.watch.appeared() and self.messages:
+            self.node.get_logger().warning(
+                f"a new reader of {self.publisher.topic_name}: publishing the last "
+                f"{len(self.messages)} {self.what} again")
+            for msg in self.messages:
+                self.publisher.publish(msg)

@@ -37,7 +37,7 @@ from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import ReaderWatch, wait_for_all_readers, wait_for_writers
+from rig_ros.node_main import Resender, wait_for_all_readers, wait_for_writers
 from rig_ros.torque_log import TorqueLog
 
 PACKAGE = "smc_controller_node"
@@ -80,7 +80,9 @@ class SmcControllerNode(Node):
         _, self.open_loop = smc_step(initial_state(), False, 0.0, 0.0, 0.0, self.h_s, self.gains)
         self.last_output = self.open_loop
         self.lockstep = self.settings["time_mode"] == "lockstep"
-        self.history = collections.deque(maxlen=self.settings["resend_samples"])
+        # lockstep: our recent commands, for a restarted converter and repeated samples
+        self.resender = Resender(self, self.command_pub, self.settings["resend_samples"],
+                                 self.settings["reader_check_period_s"], "commands")
         self.samples = 0
         self.repeats = 0  # samples that came again, answered again
         self.last_sample_s = None  # wall time of the last valid sample (realtime)
@@ -193,7 +195,7 @@ class SmcControllerNode(Node):
         """The command made for the sample stamped ``stamp`` again (or the last one, if it
         is no longer kept)."""
         self.repeats += 1
-        for command in self.history:
+        for command in self.resender.messages:
             if contract.from_stamp(command.header.stamp) == stamp:
                 self.command_pub.publish(command)
                 return
@@ -240,17 +242,7 @@ class SmcControllerNode(Node):
         self.command_pub.publish(command)
         self.state_pub.publish(contract.controller_state_msg(stamp, output))
         if self.lockstep and keep:
-            self.history.append(command)
-
-    def check_readers(self):
-        """Lockstep: a new reader of our commands (a restarted converter) gets the recent
-        ones again; what it missed while it was away would stall the loop."""
-        if self.new_readers.appeared() and self.history:
-            self.get_logger().warning(
-                f"a new reader of {contract.TORQUE_COMMAND}: publishing the last "
-                f"{len(self.history)} commands again")
-            for command in self.history:
-                self.command_pub.publish(command)
+            self.resender.messages.append(command)
 
     def check_stale(self):
         """Realtime: no sample for stale_samples periods -> the open-loop torque, each
@@ -283,12 +275,12 @@ class SmcControllerNode(Node):
         if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"])
                 and (torque_sub is None or wait_for_writers(self, torque_sub, 1))):
             return 0
-        self.new_readers = ReaderWatch(self.command_pub, self.settings["reader_check_period_s"])
+        self.resender.start()
         self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, self.qos)
         while self.inbox.ok():
             self.inbox.spin_once(self.h_s if not self.lockstep else WAIT_SLICE_S)
             if self.lockstep:
-                self.check_readers()
+                self.resender.check()
             else:
                 self.check_stale()
             self.diagnostics.tick()
