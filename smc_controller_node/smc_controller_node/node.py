@@ -21,7 +21,6 @@ period and says so; when samples return it resumes with fresh integrals. Restart
 recent commands again; a restarted controller starts with fresh integrals.
 """
 
-import collections
 import time
 
 from geometry_msgs.msg import WrenchStamped
@@ -38,6 +37,7 @@ from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
 from rig_ros.node_main import Resender, wait_for_all_readers, wait_for_writers
+from rig_ros.sample_queue import AHEAD, IN_SEQUENCE, REPEAT, SampleQueue
 from rig_ros.torque_log import TorqueLog
 
 PACKAGE = "smc_controller_node"
@@ -60,31 +60,30 @@ class SmcControllerNode(Node):
         self.command_pub = self.inbox.publisher(WrenchStamped, contract.TORQUE_COMMAND, qos)
         self.state_pub = self.inbox.publisher(JointState, contract.CONTROLLER_STATE, qos)
         self.estimate_pub = None
-        self.pending = collections.deque()  # samples in order, waiting for their torque
-        self.processed = 0
-        self.next_index = None  # the index of the sample expected next
+        self.torques = None
         if self.control.use_observer:
             self.estimate_pub = self.inbox.publisher(JointState, contract.BIT_ESTIMATE, qos)
             self.torques = TorqueLog(self.h_ns, self.settings["time_mode"] == "lockstep",
                                      self.control.converter, self.control.delay_samples,
                                      self.params.controller.open_loop_torque_nm)
             self.last_torque_stamp = contract.last_torque_stamp_ns(self.params, self.h_ns)
+        self.lockstep = self.settings["time_mode"] == "lockstep"
+        self.queue = SampleQueue(self.h_ns, self.lockstep, self.torques)
         self.create_service(SetBool, "~/enable", self.on_enable)
         self.smc = initial_state()
         self.on = None          # current switch state
         self.scheduled = None   # what the schedule said at the last sample
         self.requested = None   # from ~/enable, applied at the next sample
-        self.first_stamp = None
         # the output while off: the answer to a rejected sample before any valid one,
         # and the stale-input fallback
         _, self.open_loop = smc_step(initial_state(), False, 0.0, 0.0, 0.0, self.h_s, self.gains)
         self.last_output = self.open_loop
-        self.lockstep = self.settings["time_mode"] == "lockstep"
         # lockstep: our recent commands, for a restarted converter and repeated samples
         self.resender = Resender(self, self.command_pub, self.settings["resend_samples"],
                                  self.settings["reader_check_period_s"], "commands")
         self.samples = 0
         self.repeats = 0  # samples that came again, answered again
+        self.said_missed = False
         self.last_sample_s = None  # wall time of the last valid sample (realtime)
         self.stale = False
         self.stale_episodes = 0
@@ -112,13 +111,8 @@ class SmcControllerNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def sample_index(self, stamp_ns):
-        if self.first_stamp is None:
-            self.first_stamp = stamp_ns if self.settings["time_mode"] == "realtime" else 0
-        return round((stamp_ns - self.first_stamp) / self.h_ns)
-
     def on_encoders(self, msg):
-        self.pending.append(msg)
+        self.queue.add(contract.from_stamp(msg.header.stamp), msg)
         self.process_pending()
 
     def on_motor_torque(self, msg):
@@ -136,60 +130,40 @@ class SmcControllerNode(Node):
         self.torques.add(stamp, msg.wrench.torque.z)
         self.process_pending()
 
-    def torque_before(self, stamp):
-        """The motor torque of the period before the sample stamped ``stamp``, or None
-        while it may still come (lockstep)."""
-        if self.processed == 0:
-            return 0.0  # the observer's first sample needs none
-        missed = self.torques.missed
-        torque = self.torques.before(stamp)
-        if self.torques.missed == 1 and missed == 0:
+    def process_pending(self):
+        """The samples the queue hands out (rig_ros.sample_queue). A bad sample of the
+        sequence costs the observer its correction (control.skip_sample); a repeat gets
+        the command made for it again; a stray one is rejected. Off the sequence, a
+        sample is answered and changes nothing."""
+        while (item := self.queue.next()) is not None:
+            stamp, msg, place, torque = item
+            self.say_missed_torque(stamp)
+            problem = contract.encoders_problem(msg, self.params.limits)
+            if place == REPEAT and not problem:
+                self.answer_repeat(stamp)
+                continue
+            if place == AHEAD and not problem:
+                problem = (f"a sample stamped {stamp / 1e9:.6f} s, ahead of the one expected "
+                           f"next ({self.queue.next_index * self.h_s:.6f} s)")
+            if not problem:
+                self.samples += 1
+                self.process(msg, torque)
+                continue
+            self.rejections(contract.ENCODERS, problem, "answered with the last valid command")
+            if place == IN_SEQUENCE:
+                skip_sample(self.memory, self.control, torque, self.last_output.torque_nm)
+                self.publish(stamp, self.last_output, recorded=True)
+            else:
+                self.send(stamp, self.last_output, keep=False)
+
+    def say_missed_torque(self, stamp):
+        if self.torques is not None and self.torques.missed and not self.said_missed:
+            self.said_missed = True
             self.get_logger().warning(
                 f"{contract.MOTOR_TORQUE} stamped {(stamp - self.h_ns) / 1e9:.6f} s is missing "
                 "and a later one came (it was sent before this node subscribed): the observer "
                 "takes what the converter made of our own command (counted on /diagnostics "
                 "as motor_torques_missed)")
-        return torque
-
-    def process_pending(self):
-        """Samples in the order they came, each once the observer has the motor torque
-        of the period before it (at once without the observer). A bad sample in the
-        sequence costs the observer its correction (control.skip_sample). A repeat of a
-        sample already answered (published again to a new reader) gets the same command
-        again; a stray one, stamped ahead of the sequence in lockstep, is rejected. Both
-        are answered and change nothing."""
-        while self.pending:
-            msg = self.pending[0]
-            stamp = contract.from_stamp(msg.header.stamp)
-            problem = contract.encoders_problem(msg, self.params.limits)
-            index = self.sample_index(stamp)
-            # (realtime: a later sample than expected means lost ones, and resumes there)
-            in_sequence = self.next_index is None or index == self.next_index or (
-                index > self.next_index and not self.lockstep)
-            torque = 0.0
-            if in_sequence and self.control.use_observer:
-                torque = self.torque_before(stamp)
-                if torque is None:
-                    return
-            self.pending.popleft()
-            if not in_sequence:
-                if not problem and index < self.next_index:
-                    self.answer_repeat(stamp)
-                    continue
-                problem = problem or (f"a sample stamped {stamp / 1e9:.6f} s, ahead of the "
-                                      f"one expected next ({self.next_index * self.h_s:.6f} s)")
-            elif not problem:
-                self.samples += 1
-                self.process(msg, torque)
-                continue
-            self.rejections(contract.ENCODERS, problem, "answered with the last valid command")
-            if in_sequence:
-                skip_sample(self.memory, self.control, torque, self.last_output.torque_nm)
-                self.processed += 1
-                self.next_index = index + 1
-                self.publish(stamp, self.last_output, recorded=True)
-            else:
-                self.send(stamp, self.last_output, keep=False)
 
     def answer_repeat(self, stamp):
         """The command made for the sample stamped ``stamp`` again (or the last one, if it
@@ -211,7 +185,7 @@ class SmcControllerNode(Node):
                 self.get_logger().info(f"{contract.ENCODERS} samples are back: the SMC resumes "
                                        "with fresh integrals")
                 self.diagnostics.publish()
-        scheduled = controller_on_at(self.sample_index(stamp), self.switches)
+        scheduled = controller_on_at(self.queue.index(stamp), self.switches)
         if scheduled != self.scheduled:
             self.on = self.scheduled = scheduled
         if self.requested is not None:
@@ -219,8 +193,6 @@ class SmcControllerNode(Node):
         self.smc, output, _, _ = control_step(self.smc, self.on, theta_t, theta_b, omega_t,
                                               omega_b, previous_motor_torque_nm, self.control,
                                               self.memory)
-        self.processed += 1
-        self.next_index = self.sample_index(stamp) + 1
         self.publish(stamp, output, recorded=True)
         if self.estimate_pub is not None:
             self.estimate_pub.publish(contract.bit_estimate_msg(stamp, self.memory.estimate))
