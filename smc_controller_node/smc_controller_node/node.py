@@ -18,7 +18,9 @@ logged) and answered with the last valid output. Stale input (realtime): after
 stale_samples periods without a sample it commands the open-loop torque every
 period and says so; when samples return it resumes with fresh integrals. Restarts
 (lockstep): a new reader of /rig/torque_command (a restarted converter) gets the
-recent commands again; a restarted controller starts with fresh integrals.
+recent commands again; a restarted controller starts with fresh integrals. A sample
+that comes again (published once more to a new reader) gets the command made for it
+again and changes nothing (rig_ros.sample_queue).
 """
 
 import time
@@ -59,15 +61,14 @@ class SmcControllerNode(Node):
                      new_memory(self.control))  # load the kernel now
         self.command_pub = self.inbox.publisher(WrenchStamped, contract.TORQUE_COMMAND, qos)
         self.state_pub = self.inbox.publisher(JointState, contract.CONTROLLER_STATE, qos)
-        self.estimate_pub = None
-        self.torques = None
+        self.lockstep = self.settings["time_mode"] == "lockstep"
+        self.estimate_pub = self.torques = None
         if self.control.use_observer:
             self.estimate_pub = self.inbox.publisher(JointState, contract.BIT_ESTIMATE, qos)
-            self.torques = TorqueLog(self.h_ns, self.settings["time_mode"] == "lockstep",
+            self.torques = TorqueLog(self.h_ns, self.lockstep,
                                      self.control.converter, self.control.delay_samples,
                                      self.params.controller.open_loop_torque_nm)
             self.last_torque_stamp = contract.last_torque_stamp_ns(self.params, self.h_ns)
-        self.lockstep = self.settings["time_mode"] == "lockstep"
         self.queue = SampleQueue(self.h_ns, self.lockstep, self.torques)
         self.create_service(SetBool, "~/enable", self.on_enable)
         self.smc = initial_state()
