@@ -120,9 +120,10 @@ class RigMonitor(Node):
         if not len(rows):
             self.get_logger().error("no samples received")
             return
+        # (realtime: the torques of the last converter delay never come, by design)
         missing = {name: int(np.isnan(rows[:, column]).sum())
                    for name, column in (("commands", 5), ("motor torques", 6))}
-        if any(missing.values()):
+        if self.settings["time_mode"] == "lockstep" and any(missing.values()):
             self.get_logger().warning(
                 "missing after the last sample: " + ", ".join(f"{count} {name}" for name, count
                                                               in missing.items())
