@@ -1,6 +1,7 @@
 """The parts every rig node shares: main(), and waiting for its readers."""
 
 import collections
+import faulthandler
 import gc
 import signal
 import sys
@@ -21,6 +22,9 @@ DISCOVERY_POLL_S = 0.01
 EXIT_BAD_PARAMETER = 2
 # Wall seconds a stopping node waits for its readers' acknowledgements.
 ACK_TIMEOUT_S = 5.0
+# Wall seconds after a stop signal before a node still running dumps its threads'
+# stacks (run_rig.sh kills it at 15 s).
+STOP_TRACE_S = 10.0
 
 
 def main(node_class, name):
@@ -42,8 +46,13 @@ def main(node_class, name):
         print(f"{name}: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_BAD_PARAMETER
-    signal.signal(signal.SIGINT, node.inbox.request_stop)
-    signal.signal(signal.SIGTERM, node.inbox.request_stop)
+    def on_stop_signal(*_):
+        node.inbox.request_stop()
+        # a node still here STOP_TRACE_S later says where it hangs, in its log
+        faulthandler.dump_traceback_later(STOP_TRACE_S, exit=False)
+
+    signal.signal(signal.SIGINT, on_stop_signal)
+    signal.signal(signal.SIGTERM, on_stop_signal)
     # Keep the garbage collector's full passes (milliseconds with numpy, numba and
     # rclpy loaded) out of the loop: what exists now is never collected.
     gc.freeze()
