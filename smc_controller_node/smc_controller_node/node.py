@@ -158,7 +158,7 @@ class SmcControllerNode(Node):
                 self.send(stamp, self.last_output, keep=False)
 
     def say_missed_torque(self, stamp):
-        if self.torques is not None and self.torques.missed and not self.said_missed:
+        if self.control.use_observer and self.torques.missed and not self.said_missed:
             self.said_missed = True
             self.get_logger().warning(
                 f"{contract.MOTOR_TORQUE} stamped {(stamp - self.h_ns) / 1e9:.6f} s is missing "
@@ -195,7 +195,7 @@ class SmcControllerNode(Node):
                                               omega_b, previous_motor_torque_nm, self.control,
                                               self.memory)
         self.publish(stamp, output, recorded=True)
-        if self.estimate_pub is not None:
+        if self.control.use_observer:
             self.estimate_pub.publish(contract.bit_estimate_msg(stamp, self.memory.estimate))
 
     def publish(self, stamp, output, recorded=False):
@@ -203,7 +203,7 @@ class SmcControllerNode(Node):
         controller's line already)."""
         if not recorded:
             record_command(self.memory, self.control, output.torque_nm)
-        if self.estimate_pub is not None:
+        if self.control.use_observer:
             self.torques.sent(output.torque_nm)
         self.last_output = output
         self.send(stamp, output)
@@ -241,7 +241,7 @@ class SmcControllerNode(Node):
         # With the observer, also once the converter's torques reach us.
         publishers = [self.command_pub, self.state_pub]
         torque_sub = None
-        if self.estimate_pub is not None:
+        if self.control.use_observer:
             publishers.append(self.estimate_pub)
             torque_sub = self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE,
                                               self.on_motor_torque, self.qos)
