@@ -82,13 +82,45 @@ sensors:
   load_cell_force_noise_n: 10.0   # N      std of the WOB reading          model spec
   noise_seed: 1                 # -        seed of the load-cell noise
 
+# The loader refuses a max_step_s beyond RK4's stability region for the fastest mode
+# of the two-disk model (plant.*, bit.*; in predictive mode the predictor's too): such
+# a run freezes the bit or overflows to NaN. The error states the longest stable step.
 run:
   sample_period_s: 0.01  # s  controller / converter / sensor sample period h
   duration_s: 60.0       # s  simulated time
   max_step_s: 0.002      # s  longest RK4 sub-step inside a sample period
 
 # Plausibility limits of the topics' values (model spec choice): a sample or torque
-# beyond them is bad input, rejected and counted like a non-finite one.
+# beyond them is bad input, rejected and counted like a non-finite one. The loader
+# refuses a run in which they would reject the rig's own values: max_torque_nm must be
+# above actuator.min_torque_nm and |controller.open_loop_torque_nm|, and not below
+# actuator.max_torque_nm; max_speed_rad_s above |controller.omega_d|.
 limits:
   max_speed_rad_s: 200.0  # rad/s  about twice the rig's top speed (1044 rpm = 109 rad/s)
   max_torque_nm: 1000.0   # N m    about ten times the largest command of the paper's runs
+  # Bounds of a run (model spec choice): the loader refuses a run beyond them up front
+  # (rigctl and the nodes alike, exit 2 naming the key), as it would not fit in memory
+  # or not end in a time anyone waits for. Raise them on a bigger machine.
+  #
+  # Samples a run holds: run.duration_s / run.sample_period_s + 1, and no more entries
+  # in a delay line (actuator.delay_s / h) or velocity window. 10 million = 27.8 h at
+  # h = 10 ms. Offline (rigctl simulate) a sample costs ~230 B at peak (15 float64
+  # columns, kept twice; measured: 1 million samples peak at 400 MB, 170 MB of it the
+  # process itself), so 10 million take ~2.5 GB; the graph's rig_monitor holds 7
+  # columns (0.56 GB).
+  max_samples: 1.0e+7      # samples
+  # RK4 steps of a run: sample periods x sub-steps (run.sample_period_s /
+  # run.max_step_s), plus, in predictive mode, the delay line's d = tau / h periods x
+  # sub-steps at every sample the SMC is on. Measured here offline (rigctl simulate):
+  # 4-8 million RK4 steps/s for the plant (fig3 at 1000 and 100 sub-steps per sample),
+  # 1-5 million for the predictor (fig8a predictive; the fewer, the more stick-slip
+  # events it locates), so 2e9 steps take 4-33 min; the node graph in lockstep is
+  # slower still. It holds 10 million samples of the paper's loop (5 sub-steps), or
+  # 9.7 million in predictive mode with the rig's 0.4 s delay (41 x 5 steps a sample).
+  max_rk4_steps: 2.0e+9    # steps
+  # Shortest sample period: 1e-5 s = 100 kHz, 1000 times the rig's 100 Hz. The
+  # bit-speed observer is designed in every run by a Riccati iteration whose length
+  # grows as 1 / h (measured: 18 000 iterations at 1e-4 s, 120 000 (2.3 s) at 1e-5 s,
+  # 590 000 (18 s) at 1e-6 s, no convergence in its 1 000 000 at 1e-7 s); the node
+  # graph keeps realtime only to about 1 kHz anyway (bench/graph.py).
+  min_sample_period_s: 1.0e-5  # s

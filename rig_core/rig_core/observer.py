@@ -86,6 +86,8 @@ def kalman_gain(A, Q, C, R):
         P_prior = A @ P @ A.T + Q
         L_new = P_prior @ C / (C @ P_prior @ C + R)
         P = P_prior - np.outer(L_new, C @ P_prior)
+        if not np.all(np.isfinite(L_new)):  # overflowed: no point iterating on
+            raise ArithmeticError("observer: the Riccati iteration overflowed")
         if np.max(np.abs(L_new - L)) <= GAIN_TOLERANCE * np.max(np.abs(L_new)):
             return L_new
         L = L_new
