@@ -36,10 +36,23 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
   --wrap NODE=CMD   start NODE under CMD, e.g. --wrap "smc_controller_node=ip netns exec
                     ctl" (another network namespace) or a remote shell; repeatable
 
-Lockstep ends after the simulated duration; realtime after the wall time or Ctrl-C.
-Discovery is localhost-only and the domain id is this run's own unless
-ROS_AUTOMATIC_DISCOVERY_RANGE / ROS_DOMAIN_ID are set. Exit status: 0 when every
-node ran and stopped cleanly, 1 if one failed, 2 on a bad option or parameter.
+The plant (rig_sim_node or daq_bridge_node) owns the end of the run: lockstep after
+the simulated duration, realtime after the wall time, or Ctrl-C; no other node can
+end it. Then every node reports what it sent and received, and the run is checked
+(`rigctl run-check`): every sample answered, every command and torque where it had
+to go, every message of the run at rig_monitor and the recorder, nothing from a
+writer outside the run. A run that fails the check prints its metrics marked
+"partial" and names each shortfall.
+
+Discovery is localhost-only unless ROS_AUTOMATIC_DISCOVERY_RANGE is set. The ROS
+domain id is one no other run_rig.sh on this host holds (a lock per id, in
+$RIG_DOMAIN_LOCK_DIR, default /tmp/rig_ros_domains); an explicit ROS_DOMAIN_ID that
+another run holds is refused. Nodes outside the run found on the domain are reported.
+Every node stops within seconds when run_rig.sh dies, even by SIGKILL.
+
+Exit status: 0 the run was complete and every node stopped cleanly; 1 a node failed
+(or --timeout); 2 a bad option or parameter; 3 the run ended but is not complete
+(short, lossy, or input from outside the run); 130 interrupted.
 EOF
 }
 
@@ -50,7 +63,7 @@ declare -A pid=()
 order=()
 trap 'interrupted=1' INT TERM
 trap 'stop' EXIT
-alive() { kill -0 "${pid[$1]}" 2>/dev/null; }
+alive() { [ -n "${pid[$1]:-}" ] && kill -0 "${pid[$1]}" 2>/dev/null; }
 stop_group() {  # SIGINT the named processes' groups, then SIGKILL what ignores it
   local name t any
   for name in "$@"; do alive "$name" && kill -INT -- "-${pid[$name]}" 2>/dev/null; done
@@ -64,11 +77,11 @@ stop_group() {  # SIGINT the named processes' groups, then SIGKILL what ignores 
     alive "$name" && { echo "run_rig.sh: $name ignored SIGINT; killing it" >&2; kill -KILL -- "-${pid[$name]}" 2>/dev/null; }
   done
 }
-stop() {  # every node, then the recorder: it must outlive every writer it records
-  local nodes=() name
-  for name in "${order[@]}"; do [ "$name" != recorder ] && nodes+=("$name"); done
-  stop_group "${nodes[@]}"
-  [ -n "${pid[recorder]:-}" ] && stop_group recorder
+stop() {  # writers before their readers: plant, controller, converter, then the observers
+  local name
+  for name in rig_sim_node daq_bridge_node smc_controller_node actuator_node rig_monitor recorder; do
+    [ -n "${pid[$name]:-}" ] && stop_group "$name"
+  done
 }
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -124,7 +137,37 @@ if ! command -v ros2 >/dev/null 2>&1 || ! python3 -c \
   source "$root/scripts/env.sh" || die "run 'make setup' first"
 fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $$ % 100 + 1 ))}"
+# The ROS domain: held with a lock for the whole run (every node inherits the lock's
+# file descriptor, so that a domain stays taken while any node of the run lives).
+lock_dir="${RIG_DOMAIN_LOCK_DIR:-/tmp/rig_ros_domains}"
+mkdir -p "$lock_dir" 2>/dev/null && chmod 1777 "$lock_dir" 2>/dev/null
+claim_domain() {  # claim_domain ID: true if this run now holds ID
+  { exec {domain_fd}<>"$lock_dir/$1.lock"; } 2>/dev/null || return 1
+  if flock -n "$domain_fd"; then
+    echo "$$" >"$lock_dir/$1.lock"
+    return 0
+  fi
+  exec {domain_fd}>&-
+  return 1
+}
+if [ -n "${ROS_DOMAIN_ID:-}" ]; then
+  [[ "$ROS_DOMAIN_ID" =~ ^[0-9]+$ ]] && [ "$ROS_DOMAIN_ID" -le 232 ] ||
+    die "ROS_DOMAIN_ID must be a whole number 0..232, not '$ROS_DOMAIN_ID'"
+  claim_domain "$ROS_DOMAIN_ID" || die "ROS_DOMAIN_ID=$ROS_DOMAIN_ID is held by another run on" \
+    "this host (run_rig.sh pid $(cat "$lock_dir/$ROS_DOMAIN_ID.lock" 2>/dev/null)): two runs on" \
+    "one domain cross-talk. Unset ROS_DOMAIN_ID to get a free one"
+else
+  # 1..100 (larger ids reach Linux's ephemeral ports), starting at a place of our own
+  found=""
+  for i in $(seq 0 99); do
+    id=$(( ($$ + i) % 100 + 1 ))
+    if claim_domain "$id"; then found=$id; break; fi
+  done
+  [ -n "$found" ] || die "no free ROS domain id: 100 runs hold one each (locks in $lock_dir)"
+  export ROS_DOMAIN_ID=$found
+fi
+# Every node watches this process and stops when it dies (rig_ros.node_main).
+export RIG_RUN_PID=$$
 # Fast DDS: send in the publishing thread (about half the hop latency of its default
 # asynchronous mode here); ignored by other middlewares.
 export RMW_FASTRTPS_PUBLICATION_MODE="${RMW_FASTRTPS_PUBLICATION_MODE:-SYNCHRONOUS}"
@@ -138,11 +181,16 @@ export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$rig_ro
 # Realtime: the torque chain preempts everything else (the monitor, other work), the
 # converter first since its release is the time-critical event. Measured here: p99
 # latency 1.2-1.6 ms with, 3-5 ms without.
+# The observers (monitor, recorder) read best-effort and so cannot hold the loop back;
+# they run at a real-time priority below the loop's, so that other work on the host
+# (a build, a busy loop) does not starve them either.
 declare -A priority=()
 if [ "$mode" = realtime ] && [ "$rt_priority" -gt 0 ]; then
+  observer_priority=$(( rt_priority > 10 ? rt_priority - 10 : 1 ))
   if chrt -f "$rt_priority" true 2>/dev/null; then
     priority=([actuator_node]=$((rt_priority + 2)) [rig_sim_node]=$((rt_priority + 1))
-              [daq_bridge_node]=$((rt_priority + 2)) [smc_controller_node]=$rt_priority)
+              [daq_bridge_node]=$((rt_priority + 2)) [smc_controller_node]=$rt_priority
+              [rig_monitor]=$observer_priority [recorder]=$observer_priority)
   else
     echo "run_rig.sh: no permission for real-time scheduling (root or CAP_SYS_NICE); running" \
          "the realtime graph at normal priority" >&2
@@ -196,12 +244,18 @@ if [ -n "$bag" ]; then
   [ "$plant" = daq ] && topics+=(/diagnostics)  # the bridge's watchdog and limits
   [ $observer = 1 ] && topics+=(/rig/bit_estimate)
   record_args=(-o "$bag" --custom "scenario=$scenario" --custom "time_mode=$mode"
-               --custom "revision=$revision" --custom-file "parameters=$run_dir/params.yaml")
+               --custom "revision=$revision" --custom-file "parameters=$run_dir/params.yaml"
+               --report "$run_dir/recorder.report.json")
+  # realtime: an observer (see above); lockstep: lossless, it may only slow the run
+  [ "$mode" = realtime ] && record_args+=(--best-effort)
   # lockstep: log times are sim time, so that a replay runs at the rig's own pace
   [ "$mode" = lockstep ] && { topics+=(/clock); record_args+=(--use-sim-time); }
   record_args+=(--topics "${topics[@]}")
   [ $interrupted = 0 ] || exit 130
-  setsid ros2 run rig_bag record "${record_args[@]}" >"$run_dir/recorder.log" 2>&1 </dev/null &
+  recorder_prefix=()
+  [ -n "${priority[recorder]:-}" ] && recorder_prefix=(chrt -f "${priority[recorder]}")
+  setsid "${recorder_prefix[@]}" ros2 run rig_bag record "${record_args[@]}" \
+    >"$run_dir/recorder.log" 2>&1 </dev/null &
   pid[recorder]=$!
   order+=(recorder)
 fi
@@ -212,39 +266,54 @@ readers="/rig/encoders=$((1 + observers)),/rig/torque_command=$((1 + observers))
 readers+=",/rig/motor_torque=$((in_loop + observer + observers)),/rig/bit_load=$((observers - 1))"
 readers+=",/rig/controller_state=$((observers - 1)),/clock=$((2 + in_loop + observers - 1))"
 readers+=",/rig/bit_estimate=$((observers - 1))"
+# Who may write each topic: a message from any other writer is rejected and counted.
+converter_node=actuator_node; [ "$plant" = daq ] && converter_node=daq_bridge_node
+writers="/rig/encoders=$plant_node,/rig/torque_command=smc_controller_node"
+writers+=",/rig/motor_torque=$converter_node,/clock=$plant_node"
+run_nodes="rig_monitor,smc_controller_node,$plant_node"
+[ "$plant" = sim ] && run_nodes+=",actuator_node"
+[ -n "$bag" ] && run_nodes+=",rig_bag_recorder"
+report() { echo "report_path:=$run_dir/$1.report.json"; }
 start rig_monitor rig_ros rig_monitor -p "scenario:=$scenario" \
-  -p "metrics_path:=$run_dir/metrics.json" -p "samples_path:=$run_dir/samples.csv"
+  -p "metrics_path:=$run_dir/metrics.json" -p "samples_path:=$run_dir/samples.csv" \
+  -p "expected_writers:=$writers" -p "run_nodes:=$run_nodes" -p "$(report rig_monitor)"
 if [ "$plant" = sim ]; then
-  start actuator_node actuator_node actuator_node -p "expected_readers:=$readers"
+  start actuator_node actuator_node actuator_node -p "expected_readers:=$readers" \
+    -p "expected_writers:=$writers" -p "$(report actuator_node)"
 fi
-start smc_controller_node smc_controller_node smc_controller_node -p "expected_readers:=$readers"
+start smc_controller_node smc_controller_node smc_controller_node -p "expected_readers:=$readers" \
+  -p "expected_writers:=$writers" -p "$(report smc_controller_node)"
 if [ "$plant" = sim ]; then
   start rig_sim_node rig_sim_node rig_sim_node -p "expected_readers:=$readers" \
-    -p "report_path:=$run_dir/realtime.json"
+    -p "expected_writers:=$writers" -p "$(report rig_sim_node)"
 else
   start daq_bridge_node daq_bridge_node daq_bridge_node -p "expected_readers:=$readers" \
-    -p "report_path:=$run_dir/daq_bridge.json" "${daq_args[@]}"
+    -p "expected_writers:=$writers" -p "$(report daq_bridge_node)" "${daq_args[@]}"
 fi
 echo "run_rig.sh: $scenario, $mode, plant $plant, ROS_DOMAIN_ID=$ROS_DOMAIN_ID; logs in $run_dir" >&2
 
-# The run ends when the monitor has seen the last sample (lockstep) or after the wall
-# time (realtime, the simulator stops itself); a node that stops before is a failure.
+# The run ends when the plant has run every sample (it stops itself) or is stopped
+# (Ctrl-C, --timeout); any other node that stops before is a failure (rig_monitor may
+# stop once it has everything, in lockstep).
 failed=()
+respawned=()
 started_s=$SECONDS
-while alive rig_monitor; do
+while alive "$plant_node"; do
   for name in "${order[@]}"; do
-    [ "$name" = rig_monitor ] && continue
-    if ! alive "$name"; then
+    [ "$name" = "$plant_node" ] && continue
+    if [ -n "${pid[$name]:-}" ] && ! alive "$name"; then
       wait "${pid[$name]}"
       code=$?
       if respawnable "$name" && [ $interrupted = 0 ]; then
         echo "run_rig.sh: $name exited $code; restarting it (--respawn)" >&2
+        respawned+=("$name")
         eval "start $name ${start_args[$name]}"
         continue
       fi
-      if [ "$name" != "$plant_node" ] || [ "$code" != 0 ]; then
+      if [ "$name" != rig_monitor ] || [ "$code" != 0 ]; then
         failed+=("$name (exit $code)")
       fi
+      pid[$name]=""
     fi
   done
   if [ ${#failed[@]} -gt 0 ] || [ $interrupted = 1 ]; then break; fi
@@ -253,12 +322,11 @@ while alive rig_monitor; do
   fi
   sleep 0.2
 done
-# Stopping the simulator (or the bridge) first lets the monitor measure what ran.
-if alive "$plant_node"; then kill -INT -- "-${pid[$plant_node]}" 2>/dev/null; sleep 0.5; fi
-if alive rig_monitor; then kill -INT -- "-${pid[rig_monitor]}" 2>/dev/null; fi
-for t in $(seq 50); do alive rig_monitor || break; sleep 0.1; done
+# Stop every node, writers before their readers (see stop): each waits until its
+# readers have acknowledged what it sent, so the observers get everything there is.
 stop
 for name in "${order[@]}"; do
+  [ -n "${pid[$name]:-}" ] || continue
   wait "${pid[$name]}" 2>/dev/null
   code=$?
   # 130 = ended by our SIGINT, which is how the controller and converter stop
@@ -267,10 +335,18 @@ for name in "${order[@]}"; do
   fi
 done
 
+# The run's check: what every node sent and received, topic by topic.
+check=(ros2 run rig_core rigctl run-check "$run_dir" --time-mode "$mode" --plant "$plant")
+[ -n "$bag" ] && [ -d "$bag" ] && check+=(--bag "$bag")
+[ $interrupted = 1 ] && check+=(--interrupted)
+for name in $(printf '%s\n' "${respawned[@]}" | sort -u); do check+=(--respawned "$name"); done
+"${check[@]}"
+check_code=$?
 if [ -f "$run_dir/metrics.json" ]; then
   summary=(ros2 run rig_core rigctl summary "$run_dir/metrics.json")
-  [ -f "$run_dir/realtime.json" ] && summary+=("$run_dir/realtime.json")
-  [ -f "$run_dir/daq_bridge.json" ] && summary+=("$run_dir/daq_bridge.json")
+  for f in "$run_dir/$plant_node.report.json" "$run_dir/integrity.json"; do
+    [ -f "$f" ] && summary+=("$f")
+  done
   [ $json = 1 ] && summary+=(--json)
   "${summary[@]}"
 else
@@ -285,4 +361,5 @@ if [ ${#failed[@]} -gt 0 ]; then
   exit 1
 fi
 [ $interrupted = 1 ] && exit 130
+[ $check_code = 0 ] || exit "$check_code"
 exit 0

@@ -58,11 +58,12 @@ class GraphRun:
         return [int(p) for p in out.split()]
 
     def pid_of(self, node):
-        """PID of this run's process of ``node`` (e.g. "actuator_node"), or None."""
+        """PID of this run's process of ``node`` (its executable's name, e.g.
+        "actuator_node", "rig_monitor"), or None."""
         for pid in self.node_pids():
             try:
                 with open(f"/proc/{pid}/cmdline", "rb") as f:
-                    if f"lib/{node}/".encode() in f.read():
+                    if f"/{node}\0".encode() in f.read():  # its executable
                         return pid
             except OSError:
                 pass

@@ -15,7 +15,7 @@ resends them; the open-loop hold is for the start of a run only. A new reader of
 recent torques again (lockstep): what the converter applied before it subscribed.
 """
 
-import collections
+import heapq
 
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
@@ -25,7 +25,7 @@ from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import Resender, wait_for_all_readers
+from rig_ros.node_main import Resender, expected_writers, wait_for_all_readers
 
 PACKAGE = "actuator_node"
 
@@ -35,7 +35,7 @@ class ActuatorNode(Node):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE)
         self.qos = qos = contract.rig_qos()
-        self.inbox = Inbox(self)
+        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
         self.model = self.params.converter_model()
         saturate(0.0, self.model)  # load the compiled kernel now
         self.h_ns = contract.sample_period_ns(self.params.run.sample_period_s)
@@ -44,7 +44,11 @@ class ActuatorNode(Node):
         self.delay_ns = (self.model.delay_samples * self.h_ns if self.lockstep
                          else round(self.params.actuator.delay_s * 1e9))
         self.motor_pub = self.inbox.publisher(WrenchStamped, contract.MOTOR_TORQUE, qos)
-        self.pending = collections.deque()  # realtime: (due stamp ns, command N m)
+        # realtime: a heap of (due stamp ns, command N m): the earliest is released first,
+        # whatever order they came in
+        self.pending = []
+        self.first_command_stamp = None  # realtime: the grid's origin
+        self.last_command_stamp = (self.params.n_samples - 1) * self.h_ns  # lockstep
         self.resender = Resender(self, self.motor_pub, self.settings["resend_samples"],
                                  self.settings["reader_check_period_s"], "torques")
         self.started = False
@@ -60,6 +64,17 @@ class ActuatorNode(Node):
                   **self.rejections.values()}
         return ("warn" if self.rejections.total else "ok"), "running", values
 
+    def report(self):
+        """What run_rig.sh's check reads (with the inbox's counts)."""
+        return {"commands": self.commands, "rejected_values": dict(self.rejections.counts)}
+
+    def stamp_problem(self, stamp):
+        if self.lockstep:
+            return contract.lockstep_stamp_problem(stamp, self.h_ns, self.last_command_stamp,
+                                                   "a command")
+        return contract.realtime_stamp_problem(stamp, self.first_command_stamp, self.h_ns,
+                                               self.get_clock().now().nanoseconds)
+
     def apply(self, stamp_ns, command_nm):
         torque = contract.wrench_msg(stamp_ns, saturate(command_nm, self.model))
         self.motor_pub.publish(torque)
@@ -68,6 +83,12 @@ class ActuatorNode(Node):
 
     def on_command(self, msg):
         command, stamp = msg.wrench.torque.z, contract.from_stamp(msg.header.stamp)
+        problem = self.stamp_problem(stamp)
+        if problem:  # (no instant to apply it at)
+            self.rejections(contract.TORQUE_COMMAND, problem, "ignored")
+            return
+        if self.first_command_stamp is None:
+            self.first_command_stamp = stamp
         problem = contract.torque_problem(msg, self.params.limits)
         if problem:
             self.rejections(contract.TORQUE_COMMAND, problem,
@@ -83,7 +104,7 @@ class ActuatorNode(Node):
         if self.lockstep:
             self.apply(stamp + self.delay_ns, command)
         else:
-            self.pending.append((stamp + self.delay_ns, command))
+            heapq.heappush(self.pending, (stamp + self.delay_ns, command))
 
     def run(self):
         # Take commands only once our torque has its readers: the chain is then ready
@@ -102,7 +123,7 @@ class ActuatorNode(Node):
             due, command = self.pending[0]
             wait_s = (due - self.get_clock().now().nanoseconds) / 1e9
             if wait_s <= 0:
-                self.pending.popleft()
+                heapq.heappop(self.pending)
                 self.apply(due, command)
             else:
                 self.inbox.spin_once(min(wait_s, WAIT_SLICE_S))

@@ -6,7 +6,12 @@ actuator_node:
     time_mode: lockstep        # lockstep: delay by stamps (samples); realtime: by the ROS clock
     expected_readers: "/rig/motor_torque=1"  # TOPIC=N,...: readers each published topic needs before
                                # this node publishes on it (run_rig.sh counts its observers)
+    expected_writers: ""       # TOPIC=NODE,...: the only node each topic is taken from; any
+                               # other writer's messages are rejected (run_rig.sh sets it;
+                               # "" = any writer)
     resend_samples: 64         # lockstep: torques kept to resend to a new reader (a restarted
                                # controller's observer: at least the converter's delay in samples)
     reader_check_period_s: 0.05  # lockstep: how often to look for a new reader of torques
     diagnostics_period_s: 1.0  # wall s between /diagnostics messages
+    report_path: ""            # write what was sent and received per topic (JSON) here, for the
+                               # run's check

@@ -31,7 +31,9 @@ from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import ReaderWatch, wait_for_all_readers, wait_for_writers
+from rig_ros.diagnostics import Rejections
+from rig_ros.node_main import (ReaderWatch, expected_writers, settle, wait_for_all_readers,
+                                wait_for_writers)
 
 from . import config as daq_config
 from .backends import DaqError, make_backend
@@ -55,7 +57,9 @@ class DaqBridgeNode(Node):
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
         qos = contract.rig_qos()
-        self.inbox = Inbox(self)
+        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
+        self.rejections = Rejections(self)
+        self.start_ns = None  # realtime: the first sample's stamp
         self.encoders_pub = self.inbox.publisher(JointState, contract.ENCODERS, qos)
         self.bit_load_pub = self.inbox.publisher(WrenchStamped, contract.BIT_LOAD, qos)
         self.motor_pub = self.inbox.publisher(WrenchStamped, contract.MOTOR_TORQUE, qos)
@@ -73,6 +77,15 @@ class DaqBridgeNode(Node):
     # -- commands ------------------------------------------------------------------
     def on_command(self, msg):
         stamp = contract.from_stamp(msg.header.stamp)
+        if self.lockstep:
+            problem = contract.lockstep_stamp_problem(
+                stamp, self.h_ns, (self.params.n_samples - 1) * self.h_ns, "a command")
+        else:
+            problem = contract.realtime_stamp_problem(stamp, self.start_ns, self.h_ns,
+                                                      self.get_clock().now().nanoseconds)
+        if problem:
+            self.rejections(contract.TORQUE_COMMAND, problem, "ignored")
+            return
         if self.lockstep:
             self.commands[stamp] = msg.wrench.torque.z
         elif stamp > self.newest_command:  # realtime: the newest command wins
@@ -146,7 +159,10 @@ class DaqBridgeNode(Node):
         self.get_logger().info(f"backend {self.backend.describe()}; config {self.daq.source}")
         try:
             self.backend.open()
-            return self.run_lockstep() if self.lockstep else self.run_realtime()
+            if self.lockstep:
+                return self.run_lockstep()
+            settle(self, self.settings["observer_settle_s"])
+            return self.run_realtime()
         except DaqError as exc:
             self.get_logger().error(f"{exc}; stopping")
             return 1
@@ -156,7 +172,7 @@ class DaqBridgeNode(Node):
             except DaqError as exc:
                 self.get_logger().error(f"writing the safe torque at shutdown: {exc}")
             self.diagnostics.publish()
-            self.report()
+            self.get_logger().info("run done: " + json.dumps(self.state()))
 
     def run_lockstep(self):
         n = self.params.n_samples
@@ -191,7 +207,7 @@ class DaqBridgeNode(Node):
     def run_realtime(self):
         n = self.params.n_samples
         self.get_logger().info(f"realtime run: {n} samples at h = {self.h_s} s")
-        start_ns = self.get_clock().now().nanoseconds
+        self.start_ns = start_ns = self.get_clock().now().nanoseconds
         start_s = time.monotonic()
         for k in range(n):
             if k:  # the interval of the previous sample is over: its torque is known
@@ -208,11 +224,9 @@ class DaqBridgeNode(Node):
         return 0
 
     def report(self):
-        state = self.state()
-        self.get_logger().info("run done: " + json.dumps(state))
-        if self.settings["report_path"]:
-            with open(self.settings["report_path"], "w") as f:
-                json.dump(state, f)
+        """What run_rig.sh's check reads (with the inbox's counts), and its counters."""
+        return {**self.state(), "samples_expected": self.params.n_samples,
+                "rejected_values": dict(self.rejections.counts)}
 
 
 def main(args=None):

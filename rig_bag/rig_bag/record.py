@@ -5,10 +5,16 @@ Topics are found by discovery (polled) and subscribed with rosbag2's QoS rule.
 log_time is the receive time (ROS time: /clock with --use-sim-time, and then
 nothing is written before the first /clock), publish_time the header stamp of
 messages that have one. SIGINT or SIGTERM closes the bag completely.
+
+--best-effort subscribes best-effort (run_rig.sh, realtime): the recorder is then an
+observer that can never hold the control loop back; what it misses is counted by the
+run's check from --report (the stamps written per topic) and said in the bag's
+metadata (custom_data run_integrity).
 """
 
 import argparse
 import importlib
+import json
 import signal
 import struct
 import sys
@@ -20,9 +26,11 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.parameter import Parameter
 
 from rig_core.bag import BagError, BagWriter, TopicInfo
+from rig_core.integrity import stamp_runs
+from rig_ros import contract
 from rig_ros.diagnostics import Diagnostics
 from rig_ros.inbox import Inbox
-from rig_ros.node_main import shutdown
+from rig_ros.node_main import shutdown, watch_run_script
 
 from . import qos as bag_qos
 from .msgdefs import complete_definition
@@ -73,6 +81,10 @@ def parse_args(argv):
                         help="an entry of custom_data (and the 'rig' MCAP metadata record)")
     parser.add_argument("--custom-file", action="append", default=[], metavar="KEY=PATH",
                         help="an entry of custom_data holding a file's text")
+    parser.add_argument("--best-effort", action="store_true",
+                        help="subscribe best-effort: never hold a writer back (losses counted)")
+    parser.add_argument("--report", metavar="FILE",
+                        help="at the end, write the stamps recorded per topic (JSON) here")
     args = parser.parse_args(argv)
     custom = {}
     for item in args.custom:
@@ -109,6 +121,7 @@ class Recorder(Node):
         if args.use_sim_time:
             self.inbox.tap("/clock", self.on_clock)
         self.recorded = {}        # topic -> has a header
+        self.stamps = {}          # stamped topic -> the stamps written
         self.before_clock = 0
         self.next_discovery = 0.0
         self.stopping = False
@@ -137,6 +150,10 @@ class Recorder(Node):
                                         once=True)
                 continue
             offered = [p.qos_profile for p in publishers]
+            if topic in contract.STAMPED_TOPICS:
+                self.stamps[topic] = set()
+            qos = (contract.observer_qos() if self.args.best_effort
+                   else bag_qos.subscription_for(offered))
             self.writer.add_topic(TopicInfo(
                 name=topic, type=type_name,
                 offered_qos_profiles=[bag_qos.to_dict(q) for q in offered],
@@ -144,7 +161,7 @@ class Recorder(Node):
                 definition=definition))
             self.recorded[topic] = has_header(msg_class)
             self.inbox.subscribe(msg_class, topic, lambda data, t=topic: self.record(t, data),
-                                 bag_qos.subscription_for(offered), raw=True)
+                                 qos, raw=True)
             self.get_logger().info(f"recording {topic} ({type_name})")
 
     def on_clock(self, _):
@@ -161,6 +178,9 @@ class Recorder(Node):
             sec, nanosec = STAMP.unpack_from(data, 4)
             publish_time = sec * 1_000_000_000 + nanosec
         self.writer.write(topic, data, now, publish_time)
+        stamps = self.stamps.get(topic)
+        if stamps is not None:
+            stamps.add(contract.raw_stamp(data))
 
     def run(self):
         while self.inbox.ok() and not self.stopping:
@@ -176,8 +196,17 @@ class Recorder(Node):
     def stop(self, *_):
         self.stopping = True
 
+    def report(self):
+        """The stamps written per topic, as run_rig.sh's check reads them."""
+        return {"node": "recorder", "received_stamps": {t: stamp_runs(s) for t, s in
+                                                        self.stamps.items()},
+                "recorded": {t.name: t.message_count for t in self.writer.topics.values()}}
+
     def close(self):
         self.writer.close()
+        if self.args.report:
+            with open(self.args.report, "w") as f:
+                json.dump(self.report(), f)
         counts = {t.name: t.message_count for t in self.writer.topics.values()}
         self.get_logger().info(f"closed {self.args.output}: {counts}"
                                + (f"; {self.before_clock} before the first /clock"
@@ -198,6 +227,7 @@ def main(argv=None):
         return 2
     signal.signal(signal.SIGINT, recorder.stop)
     signal.signal(signal.SIGTERM, recorder.stop)
+    watch_run_script(recorder.stop, "record")
     try:
         recorder.run()
     finally:

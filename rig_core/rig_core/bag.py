@@ -270,6 +270,24 @@ def read_metadata(path):
         raise BagError(f"{meta_path}: not a rosbag2 metadata file ({exc})") from None
 
 
+def annotate(path, key, value):
+    """Add ``key: value`` (text) to the custom_data of a bag directory's metadata.yaml,
+    after it was written (run_rig.sh: the run's check). The MCAP files are left as
+    they are."""
+    meta_path = Path(path) / METADATA_FILE
+    if not meta_path.is_file():
+        raise BagError(f"{path}: no {METADATA_FILE} to annotate (the recorder did not close "
+                       "the bag)")
+    tree = yaml.safe_load(meta_path.read_text())
+    info = tree["rosbag2_bagfile_information"]
+    info.setdefault("custom_data", {})
+    info["custom_data"] = dict(info["custom_data"] or {}, **{key: str(value)})
+    scratch = meta_path.with_suffix(".yaml.tmp")
+    with open(scratch, "w") as out:
+        yaml.safe_dump(tree, out, sort_keys=False)
+    os.replace(scratch, meta_path)
+
+
 def run_description(path):
     """The run's description (scenario, parameters, revision): metadata.yaml's
     custom_data, else the first file's "rig" metadata record; {} if neither."""

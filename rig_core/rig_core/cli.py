@@ -110,11 +110,19 @@ def cmd_params(args):
     return 0
 
 
+# A node report's keys that are for the run's check, not for the summary.
+_REPORT_ONLY = {"node", "published", "received", "rejected_writer", "second_writers",
+                "foreign_writers", "published_stamps", "received_stamps", "rejected_values"}
+
+
 def cmd_summary(args):
     merged = {}
     for path in args.files:
         with open(path) as f:
-            merged.update(json.load(f))
+            merged.update({k: v for k, v in json.load(f).items() if k not in _REPORT_ONLY})
+    if "complete" in merged:  # (the run's check, integrity.json)
+        merged["partial"] = not merged.pop("complete")
+        merged.pop("topics", None)
     if args.json:
         print(json.dumps(merged))
         return 0
@@ -180,6 +188,43 @@ def cmd_plot(args):
     return report_damage("rigctl", damage)
 
 
+def cmd_run_check(args):
+    """run_rig.sh's check of a finished run (rig_core.integrity)."""
+    from pathlib import Path
+
+    from . import integrity
+    run_dir = Path(args.run_dir)
+    params = rig_params.from_text((run_dir / "params.yaml").read_text(),
+                                  f"{run_dir}/params.yaml")
+    period_ns = round(params.run.sample_period_s * 1e9)
+    facts = integrity.RunFacts(params.n_samples, period_ns,
+                               params.converter_model().delay_samples, args.time_mode,
+                               args.plant, observer=params.controller.bit_speed_source == "observer",
+                               recorder=args.bag is not None, respawned=args.respawned)
+    result = integrity.check(integrity.load_reports(sorted(run_dir.glob("*.report.json"))), facts)
+    if args.interrupted:
+        result["problems"].insert(0, "interrupted (SIGINT/SIGTERM): the run was stopped early")
+        result["complete"] = False
+    (run_dir / "integrity.json").write_text(json.dumps(result) + "\n")
+    if args.bag:
+        from .bag import BagError, annotate
+        try:
+            annotate(args.bag, "run_integrity", json.dumps({k: result[k] for k in
+                                                             ("complete", "problems", "warnings")}))
+        except BagError as exc:
+            result["warnings"].append(f"the run's check is not in the bag's metadata: {exc}")
+    for warning in result["warnings"]:
+        print(f"run_rig.sh: warning: {warning}", file=sys.stderr)
+    if result["complete"]:
+        return 0
+    print("run_rig.sh: the run is NOT complete; its metrics are partial:", file=sys.stderr)
+    for problem in result["problems"]:
+        print(f"  - {problem}", file=sys.stderr)
+    if result["topics"]:
+        print(integrity.table(result), file=sys.stderr)
+    return integrity.EXIT_INCOMPLETE
+
+
 def cmd_scenarios(args):
     for name, scenario in rig_scenarios.all_scenarios().items():
         print(f"{name:<10} window [{scenario.window_s[0]:g}, {scenario.window_s[1]:g}] s  "
@@ -241,6 +286,18 @@ def build_parser():
     p.add_argument("files", nargs="+", metavar="FILE.json")
     p.add_argument("--json", action="store_true", help="print the merged JSON instead")
     p.set_defaults(func=cmd_summary)
+
+    p = sub.add_parser("run-check", help="check a finished graph run (run_rig.sh's --out "
+                       "folder): every sample, command and torque where it had to go; exit 3 "
+                       "if not")
+    p.add_argument("run_dir", metavar="DIR")
+    p.add_argument("--time-mode", required=True, choices=("lockstep", "realtime"))
+    p.add_argument("--plant", default="sim", choices=("sim", "daq"))
+    p.add_argument("--bag", metavar="DIR", help="the run's bag: its metadata gets the result")
+    p.add_argument("--interrupted", action="store_true", help="the run was stopped early")
+    p.add_argument("--respawned", action="append", default=[], metavar="NODE",
+                   help="a node restarted mid-run (its report is its last process's)")
+    p.set_defaults(func=cmd_run_check)
 
     p = sub.add_parser("scenarios", help="list the scenarios")
     p.set_defaults(func=cmd_scenarios)

@@ -7,8 +7,10 @@ rig_monitor:
     scenario: fig3             # where the metric window and the VRF reference come from
     metrics_path: ""           # write the metrics (JSON) here; also printed on stdout
     samples_path: ""           # write every sample (CSV) here
-    grace_s: 1.0               # realtime: end this long (+ the converter delay) after the last sample
-    lockstep_grace_s: 5.0      # lockstep: once the last sample is in, end after this long without
-                               # a message (above Fast DDS's 3 s heartbeat, which paces the repair
-                               # of a message lost on the way)
+    expected_writers: ""       # TOPIC=NODE,...: the only node each topic is taken from
+                               # (run_rig.sh sets it; "" = any writer)
+    run_nodes: ""              # NODE,...: the run's nodes; any other node on the ROS domain is
+                               # reported (run_rig.sh sets it; "" = no check)
+    graph_check_period_s: 1.0  # wall s between looks for nodes outside the run
+    report_path: ""            # write what was received per topic (JSON) here, for the run's check
     diagnostics_period_s: 1.0  # wall s between /diagnostics messages

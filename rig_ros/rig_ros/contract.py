@@ -24,6 +24,7 @@ stamp t: with a converter delay tau it comes from the command stamped t - tau.
 """
 
 import math
+import struct
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
@@ -38,6 +39,13 @@ CONTROLLER_STATE = "/rig/controller_state"
 BIT_ESTIMATE = "/rig/bit_estimate"
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, every node
+
+# Topics whose messages carry a sample instant (header.stamp; /clock its clock): the
+# run's check (rig_core.integrity) compares the stamps each node sent and received.
+STAMPED_TOPICS = frozenset({ENCODERS, BIT_LOAD, TORQUE_COMMAND, MOTOR_TORQUE, CONTROLLER_STATE,
+                            BIT_ESTIMATE, CLOCK})
+# CDR: a 4-byte encapsulation header, then the stamp (header.stamp, or Clock's clock).
+_CDR_STAMP = struct.Struct("<iI")
 
 JOINTS = ["top_drive", "bit"]
 ESTIMATE_JOINTS = ["twist", "bit"]
@@ -70,6 +78,22 @@ def rig_qos():
                       durability=DurabilityPolicy.VOLATILE)
 
 
+# Messages an observer's best-effort reader holds before the oldest is overwritten:
+# 5 s of samples at 1 kHz, so that a reader frozen for seconds loses only what the
+# transport dropped while it was frozen.
+OBSERVER_DEPTH = 5000
+
+
+def observer_qos():
+    """Best-effort, keep-last OBSERVER_DEPTH, volatile: the QoS of an observer's reader
+    (rig_monitor, the recorder) in realtime. A reliable writer does not wait for a
+    best-effort reader, so an observer that falls behind or freezes loses messages
+    (counted: run_rig.sh's check) and never holds the control loop back."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=OBSERVER_DEPTH,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 def sample_period_ns(sample_period_s):
     """h in integer nanoseconds; stamps are k * h_ns exactly."""
     period_ns = round(sample_period_s * NS_PER_S)
@@ -85,6 +109,20 @@ def to_stamp(ns):
 
 def from_stamp(stamp):
     return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def stamp_of(msg):
+    """A stamped topic's message's instant (ns): header.stamp, or a Clock's clock."""
+    header = getattr(msg, "header", None)
+    return from_stamp(header.stamp if header is not None else msg.clock)
+
+
+def raw_stamp(data):
+    """stamp_of for a serialized (CDR) message (None if too short to hold one)."""
+    if len(data) < 4 + _CDR_STAMP.size:
+        return None
+    sec, nanosec = _CDR_STAMP.unpack_from(data, 4)
+    return sec * NS_PER_S + nanosec
 
 
 def encoders_msg(stamp_ns, theta_t, theta_b, omega_t, omega_b):
@@ -169,9 +207,25 @@ def last_torque_stamp_ns(params, sample_period_ns):
     return (params.n_samples - 1 + params.converter_model().delay_samples) * sample_period_ns
 
 
-def torque_stamp_problem(stamp_ns, sample_period_ns, last_stamp_ns):
-    """Lockstep: what is wrong with a motor torque's stamp (off the run's sample
-    instants, or after its last one), or None."""
-    if stamp_ns % sample_period_ns or stamp_ns > last_stamp_ns:
-        return f"a torque stamped {stamp_ns / 1e9:.9f} s, off the run's sample instants"
+def realtime_stamp_problem(stamp_ns, first_stamp_ns, sample_period_ns, now_ns):
+    """Realtime: what is wrong with a stamp (before the run's first sample, off its
+    grid, or later than now + one period), or None. ``first_stamp_ns`` None: the run's
+    first sample is not known yet (only the time bound applies)."""
+    if stamp_ns > now_ns + sample_period_ns:
+        return (f"a message stamped {(stamp_ns - now_ns) / 1e9:.6g} s ahead of now (more than "
+                "one sample period)")
+    if first_stamp_ns is None:
+        return None
+    if stamp_ns < first_stamp_ns:
+        return f"a message stamped {(first_stamp_ns - stamp_ns) / 1e9:.6g} s before the run began"
+    if (stamp_ns - first_stamp_ns) % sample_period_ns:
+        return "a message stamped off the run's sample instants"
+    return None
+
+
+def lockstep_stamp_problem(stamp_ns, sample_period_ns, last_stamp_ns, what="a torque"):
+    """Lockstep: what is wrong with a stamp (off the run's sample instants, before its
+    start or after ``last_stamp_ns``), or None. ``what``: the message, for the text."""
+    if stamp_ns % sample_period_ns or not 0 <= stamp_ns <= last_stamp_ns:
+        return f"{what} stamped {stamp_ns / 1e9:.9f} s, off the run's sample instants"
     return None

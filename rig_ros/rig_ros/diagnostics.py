@@ -32,7 +32,7 @@ class Diagnostics:
     (level, message, {key: value})."""
 
     def __init__(self, node, inbox, status, period_s=1.0, hardware_id=""):
-        self.node, self.status, self.period_s = node, status, period_s
+        self.node, self.inbox, self.status, self.period_s = node, inbox, status, period_s
         self.hardware_id = hardware_id
         self.publisher = inbox.publisher(DiagnosticArray, DIAGNOSTICS, DEPTH)
         self.due_s = 0.0
@@ -44,6 +44,14 @@ class Diagnostics:
     def publish(self):
         self.due_s = time.monotonic() + self.period_s
         level, message, values = self.status()
+        # messages from a writer outside the run: an error (rig_ros.writer_gate)
+        problems = self.inbox.writer_problems()
+        for topic, (rejected, second) in problems.items():
+            values = {**values, f"rejected writer {topic}": rejected,
+                      f"second writers {topic}": second}
+        if problems:
+            level = "error"
+            message = "messages from a writer outside this run rejected; " + message
         self.publisher.publish(status_array(self.node, level, message, values, self.hardware_id))
 
 

@@ -8,6 +8,12 @@ thread and blocks on one reused wait set only when nothing is queued. Services a
 parameter requests are served by an executor in a background thread, which never
 sees the subscriptions or the publishers' event handlers (their callback group
 refuses the executor).
+
+Control topics are taken only from the writers the run expects (``expected_writers``:
+topic -> node name): each message is taken with its writer's GID (rig_ros.rcl_take)
+and passed through the topic's WriterGate (rig_ros.writer_gate); what another writer
+sends is rejected, counted and reported. The inbox counts every topic's messages
+published, received and rejected (report()).
 """
 
 import threading
@@ -18,8 +24,23 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from rig_core.integrity import stamp_runs
+
+from . import contract
+from .rcl_take import Taker
+from .writer_gate import ACCEPT, WriterGate
+
 # Longest single block on the wait set, so that shutdown is noticed promptly.
 WAIT_SLICE_S = 0.05
+# A message's writer whose node the graph does not name yet (discovery runs in the
+# middleware's threads, and a node's name comes after its endpoints): its messages
+# wait, in order, for this long before they count as a writer of an unknown node.
+GRAPH_LOOKUP_S = 5.0
+# While messages wait for their writer's name, or a writer's messages are held
+# (rig_ros.writer_gate), look at the graph this often.
+HELD_CHECK_PERIOD_S = 0.01
+# What the graph lists for an endpoint whose node it does not know yet.
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 
 
 class _InboxGroup(CallbackGroup):
@@ -48,8 +69,13 @@ class _Publisher:
 
     def __init__(self, publisher, inbox):
         self._publisher, self._inbox = publisher, inbox
+        self.published = 0
+        self.stamps = set() if publisher.topic_name in contract.STAMPED_TOPICS else None
 
     def publish(self, msg):
+        self.published += 1
+        if self.stamps is not None:
+            self.stamps.add(contract.stamp_of(msg))
         try:
             self._publisher.publish(msg)
             return
@@ -74,11 +100,45 @@ class _Publisher:
         return getattr(self._publisher, name)
 
 
+class _Inlet:
+    """One subscription as the inbox drains it: its handler, how its messages are
+    taken (with the writer's GID when it has a gate) and its counts."""
+
+    def __init__(self, subscription, handler, gate):
+        self.subscription, self.handler, self.gate = subscription, handler, gate
+        self.topic = subscription.topic_name
+        self.taker = Taker(subscription) if gate is not None else None
+        self.received = 0  # messages handed to the handler
+        self.stamps = set() if self.topic in contract.STAMPED_TOPICS else None
+        self.stamp_of = contract.raw_stamp if subscription.raw else contract.stamp_of
+        # writers the graph does not name yet: GID -> (first seen, [messages])
+        self.unresolved = {}
+
+    def handle(self, message):
+        self.received += 1
+        if self.stamps is not None:
+            self.stamps.add(self.stamp_of(message))
+        self.handler(message)
+
+    def take(self):
+        if self.taker is None:
+            taken = self.subscription.handle.take_message(self.subscription.msg_type,
+                                                          self.subscription.raw)
+            return None if taken is None else (taken[0], None)
+        return self.taker.take()
+
+
 class Inbox:
-    def __init__(self, node):
+    def __init__(self, node, expected_writers=None):
+        """``expected_writers``: {topic: node name} of the writers this node takes each
+        topic from (e.g. {"/rig/encoders": "/rig_sim_node"}); other topics from any."""
         self._node = node
         self._group = _InboxGroup()
-        self._subscriptions = []
+        self._inlets = []
+        self._publishers = []
+        self._expected_writers = dict(expected_writers or {})
+        self._writer_names = {}   # GID -> fully qualified node name
+        self._held_check_s = 0.0
         self._wait_set = None
         self._stopping = False
         self.adopt()  # before the executor starts, so that it never takes from them
@@ -97,8 +157,10 @@ class Inbox:
         """Create a publisher whose QoS-event handlers the executor leaves alone
         (waiting on them woke the service thread at every publish), and whose publish()
         waits out a full history (see _Publisher)."""
-        return _Publisher(self._node.create_publisher(msg_type, topic, qos,
-                                                      callback_group=self._group), self)
+        publisher = _Publisher(self._node.create_publisher(msg_type, topic, qos,
+                                                           callback_group=self._group), self)
+        self._publishers.append(publisher)
+        return publisher
 
     def subscribe(self, msg_type, topic, handler, qos, raw=False):
         """Create a subscription whose messages go to handler(msg), in order
@@ -112,11 +174,13 @@ class Inbox:
         """Take over subscriptions the node created elsewhere (/clock for sim time),
         and keep every QoS-event handler from the executor: those of the best-effort
         /clock reader fire at each overwritten message and kept it awake."""
-        known = {id(s) for s, _ in self._subscriptions}
+        known = {id(inlet.subscription) for inlet in self._inlets}
         for subscription in self._node.subscriptions:
             if id(subscription) not in known:
                 subscription.callback_group = self._group
-                self._subscriptions.append((subscription, subscription.callback))
+                expected = self._expected_writers.get(subscription.topic_name)
+                gate = WriterGate(subscription.topic_name, [expected]) if expected else None
+                self._inlets.append(_Inlet(subscription, subscription.callback, gate))
                 self._wait_set = None
         for waitable in self._node.waitables:
             waitable.callback_group = self._group
@@ -124,12 +188,124 @@ class Inbox:
     def tap(self, topic, hook):
         """Call hook(msg) before the handler of every message on ``topic`` (e.g. to
         know that sim time has started)."""
-        for i, (subscription, handler) in enumerate(self._subscriptions):
-            if subscription.topic_name == topic:
-                def tapped(msg, handler=handler):
+        for inlet in self._inlets:
+            if inlet.topic == topic:
+                def tapped(msg, handler=inlet.handler):
                     hook(msg)
                     handler(msg)
-                self._subscriptions[i] = (subscription, tapped)
+                inlet.handler = tapped
+
+    # -- writers ----------------------------------------------------------------
+
+    def _writers_in_graph(self, topic):
+        """{GID: fully qualified node name} of the topic's writers the graph lists (a
+        writer whose node it does not name yet is left out)."""
+        writers = {}
+        for info in self._node.get_publishers_info_by_topic(topic):
+            if UNKNOWN_NODE in info.node_name:
+                continue
+            namespace = info.node_namespace.rstrip("/")
+            writers[bytes(info.endpoint_gid)[:16]] = f"{namespace}/{info.node_name}"
+        self._writer_names.update(writers)
+        return writers
+
+    def _offer(self, inlet, gid, message):
+        """A message from a writer other than the gate's own: through the gate once the
+        graph names the writer's node; until then it waits, in order."""
+        if gid in inlet.unresolved:
+            inlet.unresolved[gid][1].append(message)
+            return 0
+        in_graph = self._writers_in_graph(inlet.topic)
+        if gid not in self._writer_names:
+            inlet.unresolved[gid] = (time.monotonic(), [message])
+            return 0
+        return self._deliver(inlet, inlet.gate.offer(gid, self._writer_names[gid], in_graph,
+                                                     message))
+
+    def _gate_events(self, gate):
+        logger = self._node.get_logger()
+        for kind, name in gate.events:
+            if kind == "foreign":
+                logger.error(f"{gate.topic}: rejecting the messages of a writer of "
+                             f"{name or 'a node the graph does not list'}; only "
+                             f"{'/'.join(sorted(gate.expected))} writes it in this run (another "
+                             "program on this ROS domain?)")
+            elif kind == "second":
+                logger.error(f"{gate.topic}: a second writer of {'/'.join(sorted(gate.expected))}"
+                             " is alive beside the one this run started with (another run on "
+                             "this ROS domain?): rejecting its messages")
+            else:
+                logger.warning(f"{gate.topic}: a new writer of {'/'.join(sorted(gate.expected))}"
+                               " took over from one that left (a restarted node)")
+        gate.events.clear()
+
+    def _release_held(self):
+        """Messages whose writer the graph names now (or never will: GRAPH_LOOKUP_S
+        passed) go through their gate; held messages of a writer whose predecessor has
+        left come out."""
+        now_s = time.monotonic()
+        if now_s < self._held_check_s:
+            return 0
+        self._held_check_s = now_s + HELD_CHECK_PERIOD_S
+        count = 0
+        for inlet in self._inlets:
+            gate = inlet.gate
+            if gate is None or not (inlet.unresolved or gate.candidate is not None):
+                continue
+            in_graph = self._writers_in_graph(inlet.topic)
+            for gid, (seen_s, messages) in list(inlet.unresolved.items()):
+                name = self._writer_names.get(gid)
+                if name is None and now_s - seen_s < GRAPH_LOOKUP_S:
+                    continue
+                del inlet.unresolved[gid]
+                for message in messages:
+                    count += self._deliver(inlet, gate.offer(gid, name, in_graph, message))
+            if gate.candidate is not None:
+                count += self._deliver(inlet, gate.release(in_graph))
+        return count
+
+    def _deliver(self, inlet, verdicts):
+        count = 0
+        for verdict, message in verdicts:
+            if verdict == ACCEPT:
+                inlet.handle(message)
+                count += 1
+        if inlet.gate.events:
+            self._gate_events(inlet.gate)
+        return count
+
+    # -- counts -----------------------------------------------------------------
+
+    def writer_problems(self):
+        """{topic: (messages rejected, second writers)} of the topics whose gate
+        rejected anything."""
+        return {inlet.topic: (inlet.gate.rejected, inlet.gate.second_writers)
+                for inlet in self._inlets
+                if inlet.gate is not None and (inlet.gate.rejected or inlet.gate.second_writers)}
+
+    def report(self):
+        """Per topic: messages published, received (handed to a handler) and rejected
+        for their writer; the writers found beside the expected ones."""
+        published, received, rejected, second, foreign = {}, {}, {}, {}, {}
+        published_stamps, received_stamps = {}, {}
+        for publisher in self._publishers:
+            topic = publisher.topic_name
+            published[topic] = published.get(topic, 0) + publisher.published
+            if publisher.stamps is not None:
+                published_stamps[topic] = stamp_runs(publisher.stamps)
+        for inlet in self._inlets:
+            received[inlet.topic] = inlet.received
+            if inlet.stamps is not None:
+                received_stamps[inlet.topic] = stamp_runs(inlet.stamps)
+            if inlet.gate is not None:
+                rejected[inlet.topic] = inlet.gate.rejected
+                second[inlet.topic] = inlet.gate.second_writers
+                names = sorted({n or "?" for n in inlet.gate.foreign.values() if n})
+                if names:
+                    foreign[inlet.topic] = names
+        return {"published": published, "received": received, "rejected_writer": rejected,
+                "second_writers": second, "foreign_writers": foreign,
+                "published_stamps": published_stamps, "received_stamps": received_stamps}
 
     def ok(self):
         """False once the node should stop: a stop was requested, or rclpy shut down."""
@@ -142,28 +318,31 @@ class Inbox:
     def drain(self):
         """Hand every queued message to its handler, in order; returns how many."""
         count = 0
-        for subscription, handler in self._subscriptions:
-            take = subscription.handle.take_message
-            msg_type, raw = subscription.msg_type, subscription.raw
+        for inlet in self._inlets:
+            gate = inlet.gate
             while True:
-                taken = take(msg_type, raw)
+                taken = inlet.take()
                 if taken is None:
                     break
-                handler(taken[0])
-                count += 1
-        return count
+                message, gid = taken
+                if gate is None or (gid == gate.writer and gate.candidate is None):
+                    inlet.handle(message)  # (the usual case)
+                    count += 1
+                    continue
+                count += self._offer(inlet, gid, message)
+        return count + self._release_held()
 
     def wait(self, timeout_s):
         """Block until a subscription has data, or for timeout_s at most."""
-        if not self._subscriptions:  # (rcl refuses to wait on an empty wait set)
+        if not self._inlets:  # (rcl refuses to wait on an empty wait set)
             time.sleep(max(0.0, min(timeout_s, WAIT_SLICE_S)))
             return
         if self._wait_set is None:
-            self._wait_set = _rclpy.WaitSet(len(self._subscriptions), 0, 0, 0, 0, 0,
+            self._wait_set = _rclpy.WaitSet(len(self._inlets), 0, 0, 0, 0, 0,
                                             self._node.context.handle)
         self._wait_set.clear_entities()
-        for subscription, _ in self._subscriptions:
-            self._wait_set.add_subscription(subscription.handle)
+        for inlet in self._inlets:
+            self._wait_set.add_subscription(inlet.subscription.handle)
         self._wait_set.wait(max(0, int(min(timeout_s, WAIT_SLICE_S) * 1e9)))
 
     def spin_once(self, timeout_s=WAIT_SLICE_S):

@@ -3,10 +3,13 @@ during a run and computes the run's metrics from them (the keys of
 ``rigctl simulate --json``), so that a graph run is judged by what went over the
 topics. Optionally writes every sample as CSV.
 
-Lockstep, it ends with every sample, command and torque, or, once the last sample is
-in, after lockstep_grace_s without a message: what a node killed mid-run had sent and
-not yet delivered (DDS keeps it in the writer only) never comes, and is reported as
-missing instead of stalling the run.
+It is an observer: it never ends the run (the plant does). Lockstep, it reads
+reliably (a slow or frozen monitor delays the run and loses nothing) and stops once it
+has every sample, command and torque, or when run_rig.sh stops it. Realtime, it reads
+best-effort (contract.observer_qos), so that it can never hold a writer of the loop
+back; what it loses is counted, and run_rig.sh's check names it. What it found missing
+is in its metrics ("partial", "missing"). It also looks for nodes on the ROS domain
+that are not of this run (run_nodes) and reports them.
 """
 
 import json
@@ -25,6 +28,7 @@ from rig_core.simulate import scenario_metrics
 from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics
 from rig_ros.inbox import Inbox
+from rig_ros.node_main import expected_writers
 from rig_ros.node_main import main as node_main
 
 PACKAGE = "rig_ros"
@@ -37,20 +41,24 @@ class RigMonitor(Node):
         super().__init__("rig_monitor")
         self.params, self.settings = parameters.declare(self, PACKAGE)
         self.scenario = scenarios.get(self.settings["scenario"])
-        qos = contract.rig_qos()
+        lockstep = self.settings["time_mode"] == "lockstep"
+        qos = contract.rig_qos() if lockstep else contract.observer_qos()
         self.h_ns = contract.sample_period_ns(self.params.run.sample_period_s)
         self.n = self.params.n_samples
         self.samples = np.full((self.n, len(COLUMNS)), np.nan)
         self.first_stamp = 0 if self.settings["time_mode"] == "lockstep" else None
         self.counts = {"encoders": 0, "commands": 0, "motor": 0, "outside": 0, "rejected": 0}
-        self.inbox = Inbox(self)
+        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
         self.diagnostics = Diagnostics(self, self.inbox, self.status,
                                        self.settings["diagnostics_period_s"])
         self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, qos)
         self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, qos)
         self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, self.on_motor, qos)
         self.started = self.last = None
-        self.last_message_s = time.monotonic()  # of any topic
+        self.run_nodes = {f"/{n.strip().lstrip('/')}" for n in
+                          self.settings["run_nodes"].split(",") if n.strip()}
+        self.foreign_nodes = set()
+        self.next_graph_look_s = 0.0
 
     def row(self, stamp_ns):
         if self.first_stamp is None:
@@ -64,7 +72,6 @@ class RigMonitor(Node):
     # A sample, command or torque that comes again (after a node restart) overwrites
     # its row and is counted once; bad input is left out and counted.
     def on_encoders(self, msg):
-        self.last_message_s = time.monotonic()
         if contract.encoders_problem(msg, self.params.limits):
             self.counts["rejected"] += 1
             return
@@ -78,7 +85,6 @@ class RigMonitor(Node):
                                    omega_b)
 
     def on_torque(self, msg, column, kind):
-        self.last_message_s = time.monotonic()
         if contract.torque_problem(msg, self.params.limits):
             self.counts["rejected"] += 1
             return
@@ -94,23 +100,43 @@ class RigMonitor(Node):
         self.on_torque(msg, 6, "motor")
 
     def status(self):
-        values = {"samples_expected": self.n, **{f"{k}_received": v for k, v in self.counts.items()}}
-        return ("warn" if self.counts["rejected"] else "ok"), "monitoring", values
+        values = {"samples_expected": self.n, **{f"{k}_received": v for k, v in self.counts.items()},
+                  "foreign_nodes": ", ".join(sorted(self.foreign_nodes)) or "none"}
+        level = "warn" if self.counts["rejected"] or self.foreign_nodes else "ok"
+        return level, "monitoring", values
+
+    def report(self):
+        """What run_rig.sh's check reads (with the inbox's counts)."""
+        return {"rejected_values": {"any": self.counts["rejected"]} if self.counts["rejected"]
+                else {}, "foreign_nodes": sorted(self.foreign_nodes)}
+
+    def look_at_graph(self):
+        """Nodes on our ROS domain that are not of this run, and run nodes twice there
+        (another run on the same domain), once a second."""
+        if not self.run_nodes or time.monotonic() < self.next_graph_look_s:
+            return
+        self.next_graph_look_s = time.monotonic() + self.settings["graph_check_period_s"]
+        names = [f"{ns.rstrip('/')}/{name}" for name, ns in self.get_node_names_and_namespaces()]
+        found = {n for n in names if n not in self.run_nodes and not n.startswith("/_")}
+        found |= {f"{n} (twice: another run on this domain, or a restarted node whose "
+                  "predecessor has not left yet)" for n in set(names) if names.count(n) > 1}
+        for name in sorted(found - self.foreign_nodes):
+            self.get_logger().warning(f"a node outside this run is on ROS_DOMAIN_ID "
+                                      f"{self.context.get_domain_id()}: {name}")
+        self.foreign_nodes |= found
 
     def complete(self):
         self.diagnostics.tick()
-        return min(self.counts["encoders"], self.counts["commands"], self.counts["motor"]) >= self.n
+        self.look_at_graph()
+        # lockstep: every sample, command and torque is in, so nothing more can come
+        return (self.settings["time_mode"] == "lockstep" and
+                min(self.counts["encoders"], self.counts["commands"], self.counts["motor"])
+                >= self.n)
 
     def run(self):
-        if self.settings["time_mode"] == "lockstep":
-            last_sample = self.n - 1
-            self.inbox.spin_until(lambda: self.complete() or (
-                not np.isnan(self.samples[last_sample, 0])
-                and time.monotonic() - self.last_message_s > self.settings["lockstep_grace_s"]))
-        else:  # until shut down, every sample and torque, or a grace period of silence
-            grace_s = self.settings["grace_s"] + self.params.actuator.delay_s
-            self.inbox.spin_until(lambda: self.complete() or (
-                self.last is not None and time.monotonic() - self.last > grace_s))
+        self.inbox.spin_until(self.complete)  # or until stopped (SIGINT from run_rig.sh)
+        while self.inbox.drain():  # what came before the stop
+            pass
         self.finish()
         return 0
 
@@ -121,13 +147,18 @@ class RigMonitor(Node):
             self.get_logger().error("no samples received")
             return
         # (realtime: the torques of the last converter delay never come, by design)
-        missing = {name: int(np.isnan(rows[:, column]).sum())
-                   for name, column in (("commands", 5), ("motor torques", 6))}
-        if self.settings["time_mode"] == "lockstep" and any(missing.values()):
+        lockstep = self.settings["time_mode"] == "lockstep"
+        missing = {"samples": self.n - len(rows),
+                   **{name: int(np.isnan(rows[:, column]).sum())
+                      for name, column in (("commands", 5), ("motor torques", 6))}}
+        if not lockstep:  # (the torques of the last converter delay come after the run)
+            missing["motor torques"] = max(0, missing["motor torques"]
+                                           - self.params.converter_model().delay_samples)
+        if any(missing.values()):
             self.get_logger().warning(
-                "missing after the last sample: " + ", ".join(f"{count} {name}" for name, count
-                                                              in missing.items())
-                + " (sent by a node killed mid-run and not delivered before it died?)")
+                "missing: " + ", ".join(f"{count} {name}" for name, count in missing.items())
+                + " (a run stopped early, an observer that fell behind in realtime, or a node "
+                  "killed mid-run whose messages died with it)")
         torque = rows[:, 6].copy()
         # A sample whose applied torque never came (end of a realtime run): hold the last.
         for i in range(len(torque)):
@@ -135,7 +166,8 @@ class RigMonitor(Node):
                 torque[i] = torque[i - 1] if i else self.params.controller.open_loop_torque_nm
         wall_s = (self.last - self.started) if self.started else 0.0
         result = scenario_metrics(self.scenario, self.params, rows[:, 0], rows[:, 4], torque, wall_s)
-        result.update({"time_mode": self.settings["time_mode"], "samples_expected": self.n,
+        result.update({"partial": any(missing.values()), "missing": missing,
+                       "time_mode": self.settings["time_mode"], "samples_expected": self.n,
                        "samples_received": int(have.sum()),
                        "commands_received": self.counts["commands"],
                        "motor_torques_received": self.counts["motor"],

@@ -3,8 +3,12 @@
 import collections
 import faulthandler
 import gc
+import json
+import os
+import select
 import signal
 import sys
+import threading
 import time
 
 import rclpy
@@ -20,8 +24,15 @@ from rig_core.params import ParameterError, flatten
 PATIENCE_S = 5.0
 DISCOVERY_POLL_S = 0.01
 EXIT_BAD_PARAMETER = 2
-# Wall seconds a stopping node waits for its readers' acknowledgements.
+# Wall seconds a stopping node waits for its readers' acknowledgements: realtime, and
+# lockstep at most (there a slow or frozen reader is waited for: it is lossless; a
+# reader frozen beyond its lease is dropped by the middleware, and then the wait ends).
 ACK_TIMEOUT_S = 5.0
+LOCKSTEP_ACK_TIMEOUT_S = 60.0
+# run_rig.sh exports its PID here: a node whose run_rig.sh has died (killed, even with
+# SIGKILL) stops as if it had been sent SIGINT, and exits at the latest this long after.
+RUN_PID_ENV = "RIG_RUN_PID"
+ORPHAN_EXIT_S = 8.0
 # Wall seconds after a stop signal before a node still running dumps its threads'
 # stacks (run_rig.sh kills it at 15 s).
 STOP_TRACE_S = 10.0
@@ -53,6 +64,7 @@ def main(node_class, name):
 
     signal.signal(signal.SIGINT, on_stop_signal)
     signal.signal(signal.SIGTERM, on_stop_signal)
+    watch_run_script(node.inbox.request_stop, name)
     # Keep the garbage collector's full passes (milliseconds with numpy, numba and
     # rclpy loaded) out of the loop: what exists now is never collected.
     gc.freeze()
@@ -65,10 +77,58 @@ def main(node_class, name):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        write_report(node, name)
         node.inbox.close()
         node.destroy_node()
         shutdown()
     return code
+
+
+def write_report(node, name):
+    """The node's counts (published, received, rejected per topic, and what the node
+    adds with report()) as JSON to its report_path setting, for run_rig.sh's check of
+    the run (rig_core.integrity)."""
+    path = getattr(node, "settings", {}).get("report_path")
+    if not path:
+        return
+    report = {"node": name, **node.inbox.report()}
+    if hasattr(node, "report"):
+        report.update(node.report())
+    with open(path, "w") as f:
+        json.dump(report, f)
+
+
+def watch_run_script(stop, name):
+    """Call ``stop()`` when run_rig.sh (RIG_RUN_PID) dies, however it died, and exit
+    ORPHAN_EXIT_S later if the process is still there: a thread waits on a pidfd of
+    that process (exact even if the PID is reused later)."""
+    pid = os.environ.get(RUN_PID_ENV, "")
+    if not pid.isdigit():
+        return
+    try:
+        pidfd = os.pidfd_open(int(pid))
+    except (OSError, AttributeError):  # gone already, or no pidfd (Linux < 5.3)
+        pidfd = None
+
+    def alive():
+        if pidfd is not None:
+            return not select.select([pidfd], [], [], 1.0)[0]
+        time.sleep(1.0)
+        try:
+            os.kill(int(pid), 0)
+            return True
+        except OSError:
+            return False
+
+    def watch():
+        while alive():
+            pass
+        print(f"{name}: run_rig.sh (pid {pid}) is gone: stopping", file=sys.stderr, flush=True)
+        stop()
+        time.sleep(ORPHAN_EXIT_S)
+        os._exit(1)  # still here: its run is over, nothing to keep
+
+    threading.Thread(target=watch, name="run-watch", daemon=True).start()
 
 
 def check_params_files(argv):
@@ -105,14 +165,16 @@ def shutdown():
 
 def flush(node):
     """Wait until every reader has acknowledged every message of every publisher, for
-    ACK_TIMEOUT_S in all (a reader that is going away at the same time may never
-    answer; run_rig.sh kills a node that takes over 15 s to stop)."""
-    deadline = time.monotonic() + ACK_TIMEOUT_S
+    ACK_TIMEOUT_S in all, LOCKSTEP_ACK_TIMEOUT_S in lockstep (a reader that is going
+    away at the same time may never answer)."""
+    lockstep = getattr(node, "settings", {}).get("time_mode") == "lockstep"
+    timeout_s = LOCKSTEP_ACK_TIMEOUT_S if lockstep else ACK_TIMEOUT_S
+    deadline = time.monotonic() + timeout_s
     for publisher in node.publishers:
         left_s = max(0.0, deadline - time.monotonic())
         if not publisher.wait_for_all_acked(Duration(nanoseconds=int(left_s * 1e9))):
             node.get_logger().warning(f"{publisher.topic_name}: not every reader acknowledged "
-                                      f"every message within {ACK_TIMEOUT_S} s")
+                                      f"every message within {timeout_s} s")
 
 
 def _wait_for(node, count, current, what):
@@ -140,10 +202,33 @@ def expected_readers(setting):
     return readers
 
 
+def expected_writers(setting):
+    """"/a=node1,/b=node2" -> {"/a": "/node1", "/b": "/node2"} (the expected_writers
+    setting: the node each topic is taken from; fully qualified names)."""
+    writers = {}
+    for item in filter(None, (part.strip() for part in setting.split(","))):
+        topic, sep, name = item.partition("=")
+        if not sep or not name.strip() or not topic.strip().startswith("/"):
+            raise ParameterError(f"expected_writers = {setting!r}: expected TOPIC=NODE,TOPIC=NODE")
+        name = name.strip()
+        writers[topic.strip()] = name if name.startswith("/") else f"/{name}"
+    return writers
+
+
 def wait_for_all_readers(node, publishers, setting):
     """wait_for_readers for each publisher, as many as the expected_readers setting says."""
     readers = expected_readers(setting)
     return all(wait_for_readers(node, p, readers.get(p.topic_name, 0)) for p in publishers)
+
+
+def settle(node, seconds):
+    """Realtime, before the first sample: let discovery finish on the readers' side.
+    A writer sees a reader matched before the reader has matched the writer, and a
+    best-effort reader (an observer) drops what comes from a writer it does not know
+    yet: without this, a monitor lost the first commands of runs on a busy host."""
+    deadline = time.monotonic() + seconds
+    while node.inbox.ok() and time.monotonic() < deadline:
+        node.inbox.spin_once(min(DISCOVERY_POLL_S * 10, max(0.0, deadline - time.monotonic())))
 
 
 def wait_for_readers(node, publisher, count):

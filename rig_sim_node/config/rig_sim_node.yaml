@@ -6,8 +6,15 @@ rig_sim_node:
                                # each sample's torque); realtime: wall-clock timer, torque held
     expected_readers: "/rig/encoders=1"  # TOPIC=N,...: readers each published topic needs before
                                # this node publishes on it (run_rig.sh counts its observers)
+    expected_writers: ""       # TOPIC=NODE,...: the only node each topic is taken from; any
+                               # other writer's messages are rejected (run_rig.sh sets it;
+                               # "" = any writer)
+    observer_settle_s: 1.0     # realtime: wall s between the last reader matched and the first
+                               # sample, so that the observers' best-effort readers have matched
+                               # every writer too (they drop what a writer they do not know sends)
     patience_s: 2.0            # lockstep: wall s without a sample's torque before saying so
     max_lead_samples: 50       # lockstep: how far (samples) we may run ahead of the controller
-    report_path: ""            # realtime: write timing statistics (JSON) to this file
+    report_path: ""            # write what was sent and received per topic and, realtime, the
+                               # timing statistics (JSON) here, for the run's check
     diagnostics_period_s: 1.0  # wall s between /diagnostics messages
     reader_check_period_s: 0.05  # lockstep, while waiting: how often to look for a new reader

@@ -29,7 +29,8 @@ from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import ReaderWatch, wait_for_all_readers, wait_for_writers
+from rig_ros.node_main import (ReaderWatch, expected_writers, settle, wait_for_all_readers,
+                                wait_for_writers)
 
 PACKAGE = "rig_sim_node"
 
@@ -39,7 +40,7 @@ class RigSimNode(Node):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE, owns_time=True)
         qos = contract.rig_qos()
-        self.inbox = Inbox(self)
+        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
         self.plant, self.bit = self.params.plant_model(), self.params.bit_model()
@@ -67,6 +68,9 @@ class RigSimNode(Node):
         self.waiting = False
         self.republished = 0
         self.last_torque_stamp = contract.last_torque_stamp_ns(self.params, self.h_ns)
+        self.start_ns = None     # realtime: the first sample's stamp
+        self.samples_run = 0     # samples published (each once)
+        self.stats = {}          # realtime: timing statistics
 
     def status(self):
         waiting = f"waiting for {contract.MOTOR_TORQUE} stamped {self.stamp / 1e9:.6f} s"
@@ -85,10 +89,13 @@ class RigSimNode(Node):
         if self.settings["time_mode"] == "lockstep":
             if stamp < self.stamp:
                 return  # a repeat of a torque already applied (a restarted converter)
-            problem = contract.torque_stamp_problem(stamp, self.h_ns, self.last_torque_stamp)
-            if problem:
-                self.rejections(contract.MOTOR_TORQUE, problem, "ignored")
-                return
+            problem = contract.lockstep_stamp_problem(stamp, self.h_ns, self.last_torque_stamp)
+        else:
+            problem = contract.realtime_stamp_problem(stamp, self.start_ns, self.h_ns,
+                                                      self.get_clock().now().nanoseconds)
+        if problem:
+            self.rejections(contract.MOTOR_TORQUE, problem, "ignored")
+            return
         self.torques[stamp] = msg.wrench.torque.z
         self.newest_torque = max(self.newest_torque, stamp)
         if self.settings["time_mode"] == "realtime":
@@ -104,6 +111,7 @@ class RigSimNode(Node):
             self.recent.append((stamp_ns, messages))
         self.encoders_pub.publish(messages[0])
         self.bit_load_pub.publish(messages[1])
+        self.samples_run += 1
 
     def check_readers(self):
         """Lockstep, while waiting: a new reader of our samples (a restarted controller)
@@ -138,6 +146,7 @@ class RigSimNode(Node):
         self.new_readers = ReaderWatch(self.encoders_pub, self.settings["reader_check_period_s"])
         if self.settings["time_mode"] == "lockstep":
             return self.run_lockstep()
+        settle(self, self.settings["observer_settle_s"])
         return self.run_realtime()
 
     def run_lockstep(self):
@@ -182,7 +191,7 @@ class RigSimNode(Node):
     def run_realtime(self):
         n = self.params.n_samples
         self.get_logger().info(f"realtime run: {n} samples at h = {self.h_s} s")
-        start_ns = self.get_clock().now().nanoseconds
+        self.start_ns = start_ns = self.get_clock().now().nanoseconds
         start = time.monotonic()
         held = self.params.controller.open_loop_torque_nm  # the converter's hold
         hold_ns = round(self.params.actuator.delay_s * 1e9)
@@ -206,10 +215,17 @@ class RigSimNode(Node):
             self.stamp = start_ns + k * self.h_ns
             self.publish_sample(self.stamp)
             self.diagnostics.tick()
-        self.report(late_ticks, late_torques, k + 1)
+        self.timing(late_ticks, late_torques, self.samples_run)
         return 0
 
-    def report(self, late_ticks, late_torques, samples):
+    def report(self):
+        """What run_rig.sh's check reads (with the inbox's counts): the samples run."""
+        return {"time_mode": self.settings["time_mode"], "samples_expected": self.params.n_samples,
+                "samples_run": self.samples_run,
+                "completed": self.samples_run == self.params.n_samples,
+                "rejected_values": dict(self.rejections.counts), **self.stats}
+
+    def timing(self, late_ticks, late_torques, samples):
         delay_ns = round(self.params.actuator.delay_s * 1e9)
         latency_ms = np.array([(arrival - stamp) / 1e6 for stamp, arrival in self.arrivals])
         stats = {"samples": samples, "rate_hz": 1.0 / self.h_s, "late_ticks": late_ticks,
@@ -219,9 +235,7 @@ class RigSimNode(Node):
                  "latency_max_ms": float(latency_ms.max()) if latency_ms.size else None,
                  "rejected_torques": self.rejections.total}
         self.get_logger().info("realtime run done: " + json.dumps(stats))
-        if self.settings["report_path"]:
-            with open(self.settings["report_path"], "w") as f:
-                json.dump(stats, f)
+        self.stats = stats
 
 
 def main(args=None):

@@ -38,7 +38,8 @@ from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.node_main import Resender, wait_for_all_readers, wait_for_writers
+from rig_ros.node_main import (Resender, expected_writers, wait_for_all_readers,
+                                wait_for_writers)
 from rig_ros.sample_queue import AHEAD, IN_SEQUENCE, REPEAT, SampleQueue
 from rig_ros.torque_log import TorqueLog
 
@@ -50,7 +51,7 @@ class SmcControllerNode(Node):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE)
         self.qos = qos = contract.rig_qos()
-        self.inbox = Inbox(self)
+        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
         self.gains = self.params.smc_gains()
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
@@ -86,6 +87,7 @@ class SmcControllerNode(Node):
         self.repeats = 0  # samples that came again, answered again
         self.said_missed = False
         self.last_sample_s = None  # wall time of the last valid sample (realtime)
+        self.stale_stamp = None    # realtime: the stamp of the last open-loop command
         self.stale = False
         self.stale_episodes = 0
         self.rejections = Rejections(self)
@@ -112,8 +114,21 @@ class SmcControllerNode(Node):
         self.get_logger().info(response.message)
         return response
 
+    def report(self):
+        """What run_rig.sh's check reads (with the inbox's counts)."""
+        return {"samples_answered": self.samples, "samples_repeated": self.repeats,
+                "stale_episodes": self.stale_episodes,
+                "rejected_values": dict(self.rejections.counts)}
+
     def on_encoders(self, msg):
-        self.queue.add(contract.from_stamp(msg.header.stamp), msg)
+        stamp = contract.from_stamp(msg.header.stamp)
+        if not self.lockstep:  # (lockstep: the queue knows the run's grid)
+            problem = contract.realtime_stamp_problem(stamp, self.queue.first_stamp, self.h_ns,
+                                                      self.get_clock().now().nanoseconds)
+            if problem:
+                self.rejections(contract.ENCODERS, problem, "ignored")
+                return
+        self.queue.add(stamp, msg)
         self.process_pending()
 
     def on_motor_torque(self, msg):
@@ -123,8 +138,11 @@ class SmcControllerNode(Node):
                             "previous torque)")
             return
         stamp = contract.from_stamp(msg.header.stamp)
-        problem = self.lockstep and contract.torque_stamp_problem(stamp, self.h_ns,
-                                                                  self.last_torque_stamp)
+        if self.lockstep:
+            problem = contract.lockstep_stamp_problem(stamp, self.h_ns, self.last_torque_stamp)
+        else:
+            problem = contract.realtime_stamp_problem(stamp, self.queue.first_stamp, self.h_ns,
+                                                      self.get_clock().now().nanoseconds)
         if problem:
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored")
             return
@@ -180,6 +198,7 @@ class SmcControllerNode(Node):
         stamp, theta_t, theta_b, omega_t, omega_b = contract.read_encoders(msg)
         if not self.lockstep:
             self.last_sample_s = time.monotonic()
+            self.stale_stamp = stamp
             if self.stale:
                 self.stale = False
                 self.smc = initial_state()
@@ -219,7 +238,7 @@ class SmcControllerNode(Node):
 
     def check_stale(self):
         """Realtime: no sample for stale_samples periods -> the open-loop torque, each
-        period, stamped now."""
+        period, stamped on the run's grid after the last sample."""
         if self.last_sample_s is None:
             return
         silent_s = time.monotonic() - self.last_sample_s
@@ -233,7 +252,8 @@ class SmcControllerNode(Node):
                 f"({self.settings['stale_samples']} periods): commanding the open-loop torque "
                 f"{self.params.controller.open_loop_torque_nm} N m until samples return")
             self.diagnostics.publish()
-        self.publish(self.get_clock().now().nanoseconds, self.open_loop)
+        self.stale_stamp += self.h_ns
+        self.publish(self.stale_stamp, self.open_loop)
         self.last_sample_s += self.h_s  # once per period
 
     def run(self):

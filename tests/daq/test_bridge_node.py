@@ -12,6 +12,7 @@ import rclpy
 from daq_helpers import FAKE_DIR, read_log, write_config, writes
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
 
 from rig_ros import contract
 
@@ -30,6 +31,9 @@ class Controller:
         self.pub = self.node.create_publisher(WrenchStamped, contract.TORQUE_COMMAND,
                                               contract.rig_qos())
         self.diagnostics, self.motor = [], []
+        self.sample_stamp = None  # the latest sample's: commands carry it (the contract)
+        self.node.create_subscription(JointState, contract.ENCODERS, self.on_sample,
+                                      contract.rig_qos())
         self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS,
                                       lambda m: self.diagnostics.append(m.status[0]), 10)
         self.node.create_subscription(WrenchStamped, contract.MOTOR_TORQUE,
@@ -37,6 +41,9 @@ class Controller:
                                       contract.rig_qos())
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+
+    def on_sample(self, msg):
+        self.sample_stamp = contract.from_stamp(msg.header.stamp)
 
     def spin(self, seconds):
         end = time.monotonic() + seconds
@@ -47,8 +54,8 @@ class Controller:
         """Publish torque_nm every sample period for ``seconds``."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            stamp = self.node.get_clock().now().nanoseconds
-            self.pub.publish(contract.wrench_msg(stamp, torque_nm))
+            if self.sample_stamp is not None:
+                self.pub.publish(contract.wrench_msg(self.sample_stamp, torque_nm))
             self.spin(H_S)
 
     def close(self):
@@ -85,6 +92,7 @@ def test_watchdog_limits_and_shutdown_on_the_nidaqmx_backend(tmp_path, ros_env):
         assert wait_for(lambda: controller.pub.get_subscription_count() >= 1, controller)
         assert wait_for(lambda: any(c["verb"] == "start" and c["task"] == "rig_inputs"
                                     for c in read_log(log_path)), controller)
+        assert wait_for(lambda: controller.sample_stamp is not None, controller)
         controller.command(75.0, 0.5)   # 50 % of 150 N m: 5 V
         controller.spin(0.5)            # silence: the watchdog trips after 10 samples
         assert wait_for(lambda: any(s.level == DiagnosticStatus.ERROR

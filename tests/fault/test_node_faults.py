@@ -81,8 +81,19 @@ class Injector:
         rclpy.shutdown(context=self.context)
 
 
+def reports(run):
+    """{node: its report} of a finished run (run_rig.sh's --out folder)."""
+    return {path.name.split(".")[0]: json.loads(path.read_text())
+            for path in run.out_dir.glob("*.report.json")}
+
+
 @pytest.mark.parametrize("controller", [(), ISSUE7_CONTROLLER], ids=["smc", "predictive-observer"])
-def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_env, controller):
+def test_input_from_a_writer_outside_the_run_is_rejected_and_fails_the_run(tmp_path, ros_env,
+                                                                         controller):
+    """Messages on every control topic from a node that is not of the run, bad values
+    and plausible ones on the run's sample instants alike: each node takes its topics
+    only from the run's writer, so they change nothing; they are counted per topic,
+    an error on /diagnostics, and the run exits 3 naming them."""
     run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *controller)
     injector = Injector(int(ros_env["ROS_DOMAIN_ID"]))
     try:
@@ -90,38 +101,61 @@ def test_bad_input_on_every_topic_is_rejected_and_changes_nothing(tmp_path, ros_
         assert injector.wait_for_readers()
         injector.encoders([math.nan, 0.0], [0.0, 0.0])          # non-finite
         injector.encoders([0.0], [0.0])                         # malformed: one joint
-        injector.encoders([0.0, 0.0], [1e6, 0.0])               # implausible speed
+        injector.encoders([0.0, 0.0], [1.0, 1.0], 10**9)        # plausible, on a sample instant
         injector.torque(contract.TORQUE_COMMAND, math.nan)
-        injector.torque(contract.TORQUE_COMMAND, 1e9)
+        injector.torque(contract.TORQUE_COMMAND, 40.0, 2 * 10**9)
         injector.torque(contract.MOTOR_TORQUE, math.inf)
-        injector.torque(contract.MOTOR_TORQUE, -1e9)
-        injector.torque(contract.MOTOR_TORQUE, 40.0)            # plausible, off the run's stamps
+        for k in range(50, 53):  # 0 N m on sample instants (seen accepted before)
+            injector.torque(contract.MOTOR_TORQUE, 0.0, k * 10**7)
         injector.spin_while(run.process)
     finally:
         injector.close()
-    assert run.wait() == 0, run.stderr  # the graph kept running to the end
-    # each node says on /diagnostics what it rejected
-    statuses = injector.statuses
-    values = {name: {kv.key: kv.value for kv in status.values}
-              for name, status in statuses.items()}
-    assert values["/smc_controller_node"]["rejected /rig/encoders"] == "3"
-    assert values["/actuator_node"]["rejected /rig/torque_command"] == "2"
-    assert int(values["/rig_sim_node"]["rejected /rig/motor_torque"]) >= 3
-    if controller:  # the observer reads the motor torque too (the injected three, and
-        # the converter's torques from the stray commands, all off the run's stamps)
-        assert int(values["/smc_controller_node"]["rejected /rig/motor_torque"]) >= 3
+    assert run.wait() == 3, run.stderr  # the run went to its end, and says it is not whole
+    for node, topic, count in (("smc_controller_node", "/rig/encoders", 3),
+                               ("actuator_node", "/rig/torque_command", 2),
+                               ("rig_sim_node", "/rig/motor_torque", 4)):
+        assert (f"{topic}: {node} rejected {count} message(s) from a writer outside this run "
+                "(/fault_injector)") in run.stderr
+        assert reports(run)[node]["rejected_writer"][topic] == count
+        assert f"{topic}: rejecting the messages of a writer of /fault_injector" in run.log(node)
+    assert reports(run)["rig_monitor"]["rejected_writer"]["/rig/encoders"] == 3
+    # each node says so on /diagnostics, as an error
     for name in ("/smc_controller_node", "/actuator_node", "/rig_sim_node"):
-        assert statuses[name].level == DiagnosticStatus.WARN
+        assert injector.statuses[name].level == DiagnosticStatus.ERROR
+    values = {kv.key: kv.value for kv in injector.statuses["/rig_sim_node"].values}
+    assert values["rejected writer /rig/motor_torque"] == "4"
+    assert run.metrics["partial"] is True
     reference, _ = offline(tmp_path, "fig8a", *controller)
     assert_same_samples(run.samples, reference, tolerance=1e-12)  # and nothing changed
-    # each logs what it rejected and did instead (the first of a burst: the log is
-    # rate-limited; the counts below say all)
-    assert "/rig/encoders: rejected a " in run.log("smc_controller_node")
-    assert "answered with the last valid command" in run.log("smc_controller_node")
-    assert "/rig/torque_command: rejected a " in run.log("actuator_node")
-    assert "holding the last valid command" in run.log("actuator_node")
-    assert "/rig/motor_torque: rejected a " in run.log("rig_sim_node")
-    assert run.metrics["rejected_by_monitor"] >= 3
+
+
+def test_a_second_writer_of_the_runs_node_is_rejected(tmp_path, ros_env):
+    """Another process whose node has the plant's name (another run's rig_sim_node on
+    this domain): its samples are held while ours is alive, then rejected; the run
+    fails naming it, and its samples changed nothing."""
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a")
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
+    impostor = rclpy.create_node("rig_sim_node", context=context)
+    publisher = impostor.create_publisher(JointState, contract.ENCODERS, contract.rig_qos())
+    try:
+        assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
+        deadline = time.monotonic() + 30
+        while publisher.get_subscription_count() < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        for k in range(100, 110):  # plausible samples on the run's instants
+            publisher.publish(contract.encoders_msg(k * 10**7, 0.0, 0.0, 9.0, 9.0))
+        publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=5))
+        assert run.wait() == 3, run.stderr
+    finally:
+        impostor.destroy_node()
+        rclpy.shutdown(context=context)
+    assert ("/rig/encoders: smc_controller_node found 1 second writer(s) of the run's node "
+            "alive beside its own") in run.stderr
+    assert "a second writer of /rig_sim_node is alive" in run.log("smc_controller_node")
+    assert "/rig_sim_node (twice" in run.stderr  # the monitor saw two nodes of that name
+    reference, _ = offline(tmp_path, "fig8a")
+    assert_same_samples(run.samples, reference, tolerance=1e-12)
 
 
 @pytest.mark.parametrize("node, resumed, controller", [
@@ -138,7 +172,10 @@ def test_a_killed_node_is_restarted_and_the_lockstep_run_resumes(tmp_path, ros_e
     time.sleep(0.5)
     pid = run.pid_of(node)
     os.kill(pid, signal.SIGKILL)
-    assert run.wait() == 0, run.stderr
+    # 3: what the killed node had sent and not yet delivered to the monitor died with
+    # it, and the run's check names it (below); else the run is whole
+    code = run.wait()
+    assert code in (0, 3), run.stderr
     assert f"{node} exited 137; restarting it (--respawn)" in run.stderr
     assert resumed[1] in run.log(resumed[0])  # the new node got what it had missed
     paused_at = float(run.log(resumed[0]).split(resumed[1])[1].split(" s ")[0].split()[-1]) \
@@ -154,8 +191,10 @@ def test_a_killed_node_is_restarted_and_the_lockstep_run_resumes(tmp_path, ros_e
     # the monitor says so, and it is one stretch before the restart.
     samples = run.samples
     lost = np.isnan(samples["command_torque_nm"]) | np.isnan(samples["motor_torque_nm"])
+    assert (code == 3) == bool(lost.any()), run.stderr
     if lost.any():
-        assert "missing after the last sample" in run.log("rig_monitor")
+        assert "missing: 0 samples" in run.log("rig_monitor")
+        assert "rig_monitor is missing" in run.stderr and run.metrics["partial"] is True
         first, last = np.flatnonzero(lost)[[0, -1]]
         assert lost.sum() == last - first + 1 and samples["time_s"][last] < 50.0
     assert m["commands_received"] == 6001 - np.isnan(samples["command_torque_nm"]).sum()
@@ -187,17 +226,16 @@ def test_a_reader_joining_mid_run_gets_repeats_that_change_nothing(tmp_path, ros
     assert_same_samples(run.samples, reference, tolerance=1e-12)
 
 
-def test_the_lockstep_monitor_reports_what_never_came_instead_of_waiting_for_it(tmp_path,
-                                                                               ros_env):
-    """A command lost with a node killed mid-run: once the last sample is in and nothing
-    has come for lockstep_grace_s, the monitor ends, saying what is missing."""
+def test_the_lockstep_monitor_reports_what_never_came_when_it_is_stopped(tmp_path, ros_env):
+    """A command lost with a node killed mid-run: the monitor waits for it (it never
+    ends a run) until it is stopped, then says what is missing."""
     params = tmp_path / "params.yaml"
     subprocess.run(["rigctl", "params", "--scenario", "fig3", "--duration", "0.1",
                     "--ros-file", str(params)], check=True)
     samples_csv = tmp_path / "samples.csv"
     monitor = subprocess.Popen(
         ["ros2", "run", "rig_ros", "rig_monitor", "--ros-args", "--params-file", str(params),
-         "-p", "time_mode:=lockstep", "-p", "lockstep_grace_s:=1.0",
+         "-p", "time_mode:=lockstep",
          "-p", f"samples_path:={samples_csv}"],
         env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     injector = Injector(int(ros_env["ROS_DOMAIN_ID"]))
@@ -210,8 +248,10 @@ def test_the_lockstep_monitor_reports_what_never_came_instead_of_waiting_for_it(
             injector.torque(contract.MOTOR_TORQUE, 40.0, stamp_ns)
             if k != lost_sample:
                 injector.torque(contract.TORQUE_COMMAND, 40.0, stamp_ns)
-        injector.spin_while(monitor, timeout_s=20)
-        out, err = monitor.communicate(timeout=10)
+        injector.spin_while(monitor, timeout_s=3)
+        assert monitor.poll() is None  # still waiting for the lost command
+        monitor.send_signal(signal.SIGINT)
+        out, err = monitor.communicate(timeout=30)
     finally:
         injector.close()
         monitor.kill()
@@ -219,7 +259,8 @@ def test_the_lockstep_monitor_reports_what_never_came_instead_of_waiting_for_it(
     metrics = json.loads(out.splitlines()[-1])
     assert (metrics["samples_received"], metrics["commands_received"],
             metrics["motor_torques_received"]) == (11, 10, 11)
-    assert "missing after the last sample: 1 commands, 0 motor torques" in err
+    assert "missing: 0 samples, 1 commands, 0 motor torques" in err
+    assert metrics["partial"] is True and metrics["missing"]["commands"] == 1
     commands = np.genfromtxt(samples_csv, delimiter=",", names=True)["command_torque_nm"]
     assert np.flatnonzero(np.isnan(commands)).tolist() == [lost_sample]
 

@@ -26,7 +26,7 @@ def test_realtime_fig3_runs_on_schedule_at_100_hz(tmp_path, ros_env):
     stamps = run.samples["time_s"]
     assert np.allclose(np.diff(stamps), 0.01, atol=1e-9)  # no sample skipped
     # the torques of the last 0.4 s never come in realtime, and that is no loss to report
-    assert "missing after the last sample" not in run.log("rig_monitor")
+    assert "missing:" not in run.log("rig_monitor")
     _, lockstep = offline(tmp_path, "fig3", "--duration", "10")
     assert abs(m["stuck_fraction"] - lockstep["stuck_fraction"]) <= 0.1
 
