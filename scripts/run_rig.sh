@@ -197,11 +197,27 @@ if [ "$mode" = realtime ] && [ "$rt_priority" -gt 0 ]; then
   fi
 fi
 
+if [ -n "$timeout_s" ]; then  # whole seconds or more (the loop looks every 0.2 s)
+  [[ "$timeout_s" =~ ^[0-9]+([.][0-9]+)?$ ]] && [ "${timeout_s%.*}" -ge 1 ] ||
+    die "--timeout must be a number of seconds >= 1, not '$timeout_s'"
+fi
+if [ -n "$bag" ]; then  # the recorder would fail later, with the run under way
+  [ -e "$bag" ] && die "--bag $bag: already exists"
+  bag_parent=$(dirname "$bag")
+  { mkdir -p "$bag_parent" && mkdir "$bag" && rmdir "$bag"; } 2>/dev/null ||
+    die "--bag $bag: cannot create it ($bag_parent is not a writable folder)"
+fi
+# The scenario with every override, validated, as one ROS params file for all nodes
+# (validated before the run's folder exists: a refused run leaves nothing behind).
+params_tmp=$(mktemp "${TMPDIR:-/tmp}/rig_params.XXXXXX") || die "cannot write under ${TMPDIR:-/tmp}"
+if ! ros2 run rig_core rigctl params --scenario "$scenario" "${rigctl_args[@]}" \
+    --ros-file "$params_tmp"; then
+  rm -f "$params_tmp"
+  exit 2
+fi
 run_dir="${out_dir:-$(mktemp -d "${TMPDIR:-/tmp}/rig_run.XXXXXX")}"
-mkdir -p "$run_dir" || die "cannot create $run_dir"
-# The scenario with every override, validated, as one ROS params file for all nodes.
-ros2 run rig_core rigctl params --scenario "$scenario" "${rigctl_args[@]}" \
-  --ros-file "$run_dir/params.yaml" || exit 2
+mkdir -p "$run_dir" || { rm -f "$params_tmp"; die "cannot create $run_dir"; }
+mv "$params_tmp" "$run_dir/params.yaml"
 daq_args=()
 [ -n "$daq_config" ] && daq_args=(-p "daq_config:=$daq_config")
 if [ $dry_run = 1 ]; then
@@ -236,8 +252,6 @@ grep -q "controller.bit_speed_source: observer" "$run_dir/params.yaml" && observ
 observers=1
 if [ -n "$bag" ]; then
   observers=2
-  [ -e "$bag" ] && die "--bag $bag: already exists"
-  mkdir -p "$(dirname "$bag")" || die "--bag $bag: cannot create its folder"
   revision=$(git -C "$root" describe --always --dirty 2>/dev/null || echo unknown)
   topics=(/rig/encoders /rig/bit_load /rig/torque_command /rig/motor_torque
           /rig/controller_state)

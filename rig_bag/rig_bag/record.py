@@ -221,8 +221,9 @@ def main(argv=None):
     rclpy.init(args=ros, signal_handler_options=SignalHandlerOptions.NO)
     try:
         recorder = Recorder(args)
-    except BagError as exc:
-        print(f"record: error: {exc}", file=sys.stderr)
+    except (BagError, OSError) as exc:  # (an output folder that cannot be made)
+        print(f"record: error: {args.output}: {getattr(exc, 'strerror', None) or exc}",
+              file=sys.stderr)
         rclpy.try_shutdown()
         return 2
     signal.signal(signal.SIGINT, recorder.stop)

@@ -693,6 +693,9 @@ def read_yaml_overrides(path):
         tree = yaml.safe_load(path.read_text())
     except OSError as exc:
         raise ParameterError(f"{path}: cannot read parameter file ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{path}: not a text file (byte {exc.start} is not UTF-8): a "
+                             "parameter file is YAML") from None
     except yaml.YAMLError as exc:
         raise ParameterError(f"{path}: not valid YAML ({exc})") from None
     return _overrides_from_tree(tree, path)
@@ -709,6 +712,13 @@ def _overrides_from_tree(tree, origin):
         merged = {}
         for group in ros_groups:
             merged.update(flatten(group or {}))
+        # A node's own settings (no section: time_mode, patience_s, ...) and rcl's
+        # qos_overrides are not the rig's; a dotted key of no section is a typo.
+        for key in merged:
+            section = key.split(".")[0]
+            if "." in key and section not in SECTIONS and section != "qos_overrides":
+                raise ParameterError(f"{key}: unknown section '{section}' (from {origin}); "
+                                     "sections: " + ", ".join(SECTIONS))
         return {k: from_ros_value(k, v) for k, v in merged.items() if k.split(".")[0] in SECTIONS}
     return flatten(tree)
 

@@ -26,9 +26,10 @@ DISCOVERY_POLL_S = 0.01
 EXIT_BAD_PARAMETER = 2
 # Wall seconds a stopping node waits for its readers' acknowledgements: realtime, and
 # lockstep at most (there a slow or frozen reader is waited for: it is lossless; a
-# reader frozen beyond its lease is dropped by the middleware, and then the wait ends).
+# reader frozen beyond its 5 s lease is dropped by the middleware, and then the wait
+# ends). Below run_rig.sh's 15 s between SIGINT and SIGKILL.
 ACK_TIMEOUT_S = 5.0
-LOCKSTEP_ACK_TIMEOUT_S = 60.0
+LOCKSTEP_ACK_TIMEOUT_S = 12.0
 # run_rig.sh exports its PID here: a node whose run_rig.sh has died (killed, even with
 # SIGKILL) stops as if it had been sent SIGINT, and exits at the latest this long after.
 RUN_PID_ENV = "RIG_RUN_PID"

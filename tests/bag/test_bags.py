@@ -283,3 +283,12 @@ def test_replaying_encoders_into_the_controller_reproduces_its_commands(recorded
     difference = max(abs(replayed[s] - recorded_commands[s]) for s in replayed)
     assert difference == 0.0
     assert np.ptp(list(replayed.values())) > 10  # the controller did act
+
+
+def test_the_recorder_refuses_an_output_it_cannot_create(ros_env):
+    """Before: a FileNotFoundError traceback."""
+    result = subprocess.run(["ros2", "run", "rig_bag", "record", "-o", "/proc/rigbag",
+                             "--topics", "/rig/encoders"], env=ros_env, capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 2
+    assert "record: error: /proc/rigbag" in result.stderr and "Traceback" not in result.stderr

@@ -120,3 +120,29 @@ def test_reproduce_writes_figures_tables_and_flags_calibrated_parameters(tmp_pat
     assert "Calibrated parameters" in md and "47.86" in md and "FAIL" not in md
     for figure in ("fig3", "fig4", "fig8", "fig9", "fig10_table2"):
         assert (tmp_path / f"{figure}.png").stat().st_size > 10_000
+
+
+def test_a_ros_params_file_with_a_mistyped_section_is_refused(tmp_path):
+    """Before: /**: {ros__parameters: {plnt.J_t: 1.0}} ran with the default J_t, exit 0."""
+    import subprocess
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("/**:\n  ros__parameters:\n    plnt.J_t: 1.0\n")
+    result = subprocess.run(["rigctl", "simulate", "--params", str(typo), "--duration", "1"],
+                            capture_output=True, text=True)
+    assert result.returncode == 2
+    assert "plnt.J_t: unknown section 'plnt'" in result.stderr and str(typo) in result.stderr
+    # a node's own settings in the same file are not the rig's, and pass
+    settings = tmp_path / "settings.yaml"
+    settings.write_text("rig_sim_node:\n  ros__parameters:\n    patience_s: 3.0\n    plant.J_t: 14.0\n")
+    assert subprocess.run(["rigctl", "params", "--params", str(settings)],
+                          capture_output=True, text=True).returncode == 0
+
+
+def test_a_binary_params_file_is_refused_naming_it(tmp_path):
+    import subprocess
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"\xff\xfe\x00binary")
+    result = subprocess.run(["rigctl", "params", "--params", str(binary)],
+                            capture_output=True, text=True)
+    assert result.returncode == 2
+    assert f"{binary}: not a text file" in result.stderr and "Traceback" not in result.stderr

@@ -25,6 +25,11 @@ def run(args, env, timeout=120):
     (["--scenario"], ["--scenario needs a value"]),
     (["--set", "plant.J_t=-1"], ["plant.J_t = -1 kg m^2", "> 0"]),
     (["--scenario", "fig99"], ["scenario 'fig99' is unknown"]),
+    (["--timeout", "abc"], ["--timeout must be a number of seconds >= 1, not 'abc'"]),
+    (["--timeout", "-1"], ["--timeout must be a number of seconds >= 1, not '-1'"]),
+    (["--timeout", "0.5"], ["--timeout must be a number of seconds >= 1, not '0.5'"]),
+    (["--bag", "/proc/rigbag"], ["--bag /proc/rigbag: cannot create it (/proc is not a writable"]),
+    (["--set", "limits.max_torque_nm=0.001"], ["limits.max_torque_nm", "floor"]),
 ])
 def test_refusals_exit_2_with_a_clear_message(ros_env, tmp_path, args, words):
     result = run([RUN_RIG, "--out", str(tmp_path), *args], ros_env)
@@ -32,6 +37,14 @@ def test_refusals_exit_2_with_a_clear_message(ros_env, tmp_path, args, words):
     for word in words:
         assert word in result.stderr
     assert not list(tmp_path.glob("*.log"))  # no node was started
+
+
+def test_a_refused_run_leaves_no_folder_behind(ros_env, tmp_path):
+    """Before: every bad parameter left an empty rig_run.XXXXXX under $TMPDIR."""
+    env = dict(ros_env, TMPDIR=str(tmp_path))
+    result = run([RUN_RIG, "--set", "plant.J_t=-1"], env)
+    assert result.returncode == 2
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_node_failure_stops_every_process_and_fails_the_run(ros_env, tmp_path):
