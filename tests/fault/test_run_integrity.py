@@ -48,12 +48,12 @@ def freeze(pid, seconds):
 def test_a_realtime_run_whose_simulator_stalls_2_s_runs_to_its_end(tmp_path, ros_env):
     """Before: the monitor ended the run after 1.4 s without a sample (849 of 2001
     samples, exit 0). Now no observer can end a run: the simulator runs every sample."""
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--realtime", "--duration", "20")
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--realtime", "--duration", "8")
     wait_until_running(run, "realtime")
     time.sleep(2.0)
     freeze(run.pid_of("rig_sim_node"), 2.0)
     assert run.wait() == 0, run.stderr
-    assert run.metrics["samples_received"] == run.metrics["samples_expected"] == 2001
+    assert run.metrics["samples_received"] == run.metrics["samples_expected"] == 801
     assert run.metrics["partial"] is False
 
 
@@ -77,7 +77,7 @@ def test_an_observer_frozen_3_s_in_realtime_costs_the_loop_nothing(tmp_path, ros
     """A frozen observer loses what it must (best-effort), the run's check names the
     loss per topic, and the loop answers every sample with its torques on time."""
     bag = tmp_path / "frozen_bag"
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--realtime", "--duration", "15",
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--realtime", "--duration", "10",
                     "--bag", bag)
     wait_until_running(run, "realtime")
     time.sleep(3.0)
@@ -92,7 +92,7 @@ def test_an_observer_frozen_3_s_in_realtime_costs_the_loop_nothing(tmp_path, ros
     assert all(f" {observer} is missing" in p for p in found), found
     assert (code == 3) == bool(found)
     m = run.metrics
-    assert m["late_torques"] <= 50 and m["samples"] == 1501  # the loop kept its pace
+    assert m["late_torques"] <= 50 and m["samples"] == 1001  # the loop kept its pace
     if observer == "recorder" and found:  # the bag's metadata says what it lacks
         assert "recorder is missing" in read_metadata(bag)["custom_data"]["run_integrity"]
 
