@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Run integrity under load, through scripts/run_rig.sh (outside `make test`: minutes).
 
-- khz: realtime fig3 at 1 kHz for 60 s with --bag, RUNS times: how many were complete
+- khz: realtime fig3 at each of --rates (default 1 kHz) for 60 s with --bag, RUNS times
+  each: how many were complete
   (exit 0, every sample, command and torque at every node and in the bag), how many
   failed loudly (exit 3, the run's check naming the shortfall: which node missed what);
   a run that exits 0 without being whole would be a defect, and is counted apart.
@@ -10,7 +11,7 @@
   SIGSTOPped for 3 s: the loop's latency p99 and late torques side by side (a frozen
   observer must not change them beyond noise), and what the monitor lost.
 
-    python bench/integrity.py [--runs 10] [--only khz,busy,frozen] [--json]
+    python bench/integrity.py [--runs 10] [--rates 1000,500] [--only khz,busy,frozen] [--json]
 """
 
 import argparse
@@ -26,7 +27,12 @@ from pathlib import Path
 from tqdm import tqdm
 
 RUN_RIG = Path(__file__).resolve().parents[1] / "scripts" / "run_rig.sh"
-KHZ = ["--set", "run.sample_period_s=0.001", "--set", "run.max_step_s=0.001"]
+
+
+def rate_args(rate_hz):
+    """--set options for a run at rate_hz (h = 1 / rate, an RK4 sub-step of at most h)."""
+    h = 1.0 / rate_hz
+    return ["--set", f"run.sample_period_s={h:g}", "--set", f"run.max_step_s={min(h, 0.002):g}"]
 
 
 def start(out, *args):
@@ -80,7 +86,8 @@ def frozen_monitor():
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=10, help="1 kHz runs (default 10)")
+    parser.add_argument("--runs", type=int, default=10, help="runs per rate (default 10)")
+    parser.add_argument("--rates", default="1000", help="sample rates, Hz (default 1000)")
     parser.add_argument("--only", default="khz,busy,frozen")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
@@ -88,18 +95,25 @@ def main():
     only = set(args.only.split(","))
     result = {"cores": os.cpu_count()}
     if "khz" in only:
-        outcomes = []
-        for _ in tqdm(range(args.runs), desc="1 kHz 60 s runs", unit="run", file=sys.stderr):
-            r = run("--scenario", "fig3", "--realtime", "--duration", "60", *KHZ)
-            outcomes.append(r)
-            log(f"exit {r['exit']}, complete {r['complete']}: "
-                + ("; ".join(r["problems"][:3]) or "whole"))
-        result["khz_runs"] = len(outcomes)
-        result["khz_complete"] = sum(r["exit"] == 0 and r["complete"] for r in outcomes)
-        result["khz_loud_failures"] = sum(r["exit"] != 0 for r in outcomes)
-        result["khz_silent_failures"] = sum(r["exit"] == 0 and not r["complete"] for r in outcomes)
-        log(f"1 kHz, 60 s, recorded: {result['khz_complete']} of {len(outcomes)} complete, "
-            f"{result['khz_loud_failures']} loud failures, {result['khz_silent_failures']} silent")
+        for rate in (int(r) for r in args.rates.split(",")):
+            outcomes = []
+            for _ in tqdm(range(args.runs), desc=f"{rate} Hz 60 s runs", unit="run",
+                          file=sys.stderr):
+                r = run("--scenario", "fig3", "--realtime", "--duration", "60", *rate_args(rate))
+                outcomes.append(r)
+                m = r["metrics"]
+                log(f"{rate} Hz: exit {r['exit']}, complete {r['complete']}, late ticks "
+                    f"{m.get('late_ticks')}, late torques {m.get('late_torques')}, p99 "
+                    f"{m.get('latency_p99_ms')} ms: " + ("; ".join(r["problems"][:3]) or "whole"))
+            key = f"{rate}hz"
+            result[f"{key}_runs"] = len(outcomes)
+            result[f"{key}_complete"] = sum(r["exit"] == 0 and bool(r["complete"]) for r in outcomes)
+            result[f"{key}_loud_failures"] = sum(r["exit"] != 0 for r in outcomes)
+            result[f"{key}_silent_failures"] = sum(r["exit"] == 0 and not r["complete"]
+                                                   for r in outcomes)
+            log(f"{rate} Hz, 60 s, recorded: {result[key + '_complete']} of {len(outcomes)} "
+                f"complete, {result[key + '_loud_failures']} loud failures, "
+                f"{result[key + '_silent_failures']} silent")
     if "busy" in only:
         hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
         try:
