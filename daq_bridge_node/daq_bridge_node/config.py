@@ -9,7 +9,7 @@ from pathlib import Path
 
 import yaml
 
-from rig_core.params import ParameterError
+from rig_core.params import ParameterError, yaml_problem
 from rig_core.sensors import EDGES_PER_PULSE, counts_per_revolution
 
 BACKENDS = ("model", "nidaqmx")
@@ -265,5 +265,5 @@ def load(path=None):
     try:
         tree = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ParameterError(f"daq config {path}: not valid YAML ({exc})") from None
+        raise ParameterError(f"daq config {path}: not valid YAML ({yaml_problem(exc)})") from None
     return from_tree(tree, source=path)

@@ -26,6 +26,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from rig_core.boundary import user_boundary
 from rig_core.params import ParameterError
 from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics
@@ -229,6 +230,7 @@ class DaqBridgeNode(Node):
                 "rejected_values": dict(self.rejections.counts)}
 
 
+@user_boundary(PACKAGE)  # (the dry run too; node_main has its own)
 def main(args=None):
     argv = sys.argv[1:]
     if "--dry-run" in argv:

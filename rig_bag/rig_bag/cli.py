@@ -2,9 +2,12 @@
 
 import sys
 
+from rig_core.boundary import user_boundary
+
 USAGE = "usage: rig_bag {record,play,info,recover} ...   (rig_bag VERB --help for more)"
 
 
+@user_boundary("rig_bag")
 def main():
     verbs = {"record": "rig_bag.record", "play": "rig_bag.play", "info": "rig_bag.info",
              "recover": "rig_bag.recover"}

@@ -5,9 +5,11 @@ import datetime
 import json
 import sys
 
+from rig_core.boundary import user_boundary
 from rig_core.bag import BagError, info, report_damage
 
 
+@user_boundary("info")
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="rig_bag info", description=__doc__)
     parser.add_argument("bag", help="rosbag2 directory or .mcap file")

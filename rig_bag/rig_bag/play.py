@@ -18,6 +18,7 @@ from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
+from rig_core.boundary import user_boundary
 from rig_core.bag import BagError, iter_raw, report_damage, topic_table
 from rig_ros.node_main import shutdown, wait_for_readers
 
@@ -122,6 +123,7 @@ class Player(Node):
         return report_damage("play", self.damage)
 
 
+@user_boundary("play")
 def main(argv=None):
     ours, ros = split_ros_args(sys.argv if argv is None else argv)
     args = parse_args(ours)

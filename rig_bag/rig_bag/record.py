@@ -25,6 +25,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.parameter import Parameter
 
+from rig_core.boundary import user_boundary
 from rig_core.bag import BagError, BagWriter, TopicInfo
 from rig_core.integrity import stamp_runs
 from rig_ros import contract
@@ -86,6 +87,10 @@ def parse_args(argv):
     parser.add_argument("--report", metavar="FILE",
                         help="at the end, write the stamps recorded per topic (JSON) here")
     args = parser.parse_args(argv)
+    if args.max_duration is not None and not args.max_duration > 0:  # (NaN too)
+        parser.error(f"--max-duration {args.max_duration:g}: must be > 0 s")
+    if args.max_size is not None and args.max_size < 1:
+        parser.error(f"--max-size {args.max_size}: must be >= 1 byte")
     custom = {}
     for item in args.custom:
         key, sep, value = item.partition("=")
@@ -213,6 +218,7 @@ class Recorder(Node):
                                   if self.before_clock else ""))
 
 
+@user_boundary("record")
 def main(argv=None):
     ours, ros = split_ros_args(sys.argv if argv is None else argv)
     args = parse_args(ours)

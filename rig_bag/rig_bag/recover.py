@@ -8,9 +8,11 @@ import argparse
 import json
 import sys
 
+from rig_core.boundary import user_boundary
 from rig_core.bag import BagError, recover
 
 
+@user_boundary("recover")
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="rig_bag recover", description=__doc__)
     parser.add_argument("bag", help="rosbag2 directory")

@@ -9,16 +9,49 @@ from pathlib import Path
 import numpy as np
 
 from . import params as rig_params
+from .boundary import UserError, user_boundary
 from . import scenarios as rig_scenarios
 from .metrics import json_safe
 
 EXIT_USAGE = 2
+# The run was done but its result cannot stand (samples beyond the plausibility limits).
+EXIT_IMPLAUSIBLE = 3
+
+
+def _implausible(what, problems):
+    """Say why a run's result cannot stand; the exit status."""
+    for problem in problems:
+        print(f"rigctl: error: {what}: {problem}", file=sys.stderr)
+    print(f"rigctl: error: {what} left the plausibility limits (limits.*, config/rig.yaml): "
+          "its metrics above are not a rig's", file=sys.stderr)
+    return EXIT_IMPLAUSIBLE
 
 
 def _progress(**kwargs):
     from tqdm import tqdm
     tqdm.monitor_interval = 0  # no monitor thread: the sweep forks workers
     return lambda iterable=None, **kw: tqdm(iterable, file=sys.stderr, **{**kwargs, **kw})
+
+
+def _figure_path(text):
+    """argparse type of a figure's file: its suffix a format matplotlib writes."""
+    from matplotlib.backend_bases import FigureCanvasBase
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if Path(text).suffix.lstrip(".").lower() not in formats:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: a figure file ends in one of .{', .'.join(sorted(formats))}")
+    return text
+
+
+def _whole_positive(text):
+    """argparse type: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number >= 1")
+    return value
 
 
 def _add_parameter_options(parser):
@@ -63,6 +96,8 @@ def cmd_simulate(args):
         print(json.dumps(json_safe(m)))
     else:
         _print_summary(m)
+    if m.get("implausible"):
+        return _implausible(f"{scenario.name} run", m["implausible"])
     return 0
 
 
@@ -75,7 +110,9 @@ def cmd_reproduce(args):
     failed = [n for n, r in summary["scenarios"].items() if not r["assessment"]["passed"]]
     print(f"wrote {args.out}/results.md, results.json and figures in "
           f"{time.perf_counter() - started:.1f} s; claims failing: {', '.join(failed) or 'none'}")
-    return 0
+    implausible = [f"{name}: {problem}" for name, r in summary["scenarios"].items()
+                   for problem in r["metrics"].get("implausible", [])]
+    return _implausible("reproduce", implausible) if implausible else 0
 
 
 def cmd_sweep(args):
@@ -84,16 +121,21 @@ def cmd_sweep(args):
     grids = [parse_grid(g) for g in args.grid]
     rows, wall_s = sweep(scenario, params, grids, jobs=args.jobs,
                          progress=None if args.json else _progress(desc="runs", unit="run"))
+    implausible = [f"run {i} ({', '.join(f'{k}={row[k]}' for k, _ in grids)}): {row['implausible']}"
+                   for i, row in enumerate(rows) if row["implausible"]]
     if args.json:
         print(json.dumps(json_safe({"scenario": scenario.name, "runs": len(rows),
                                     "grid": {k: v for k, v in grids}, "wall_s": wall_s,
-                                    "rows": rows})))
-        return 0
-    keys = [k for k, _ in grids] + list(ROW_METRICS)
-    print("  ".join(f"{k:>14}" for k in keys))
-    for row in rows:
-        print("  ".join(f"{'-' if row[k] is None else format(row[k], '.6g'):>14}" for k in keys))
-    print(f"{len(rows)} runs in {wall_s:.2f} s", file=sys.stderr)
+                                    "implausible_runs": len(implausible), "rows": rows})))
+    else:
+        keys = [k for k, _ in grids] + list(ROW_METRICS)
+        print("  ".join(f"{k:>14}" for k in keys) + "  plausible")
+        for row in rows:
+            print("  ".join(f"{'-' if row[k] is None else format(row[k], '.6g'):>14}"
+                            for k in keys) + ("  no" if row["implausible"] else "  yes"))
+        print(f"{len(rows)} runs in {wall_s:.2f} s", file=sys.stderr)
+    if implausible:
+        return _implausible(f"{len(implausible)} of {len(rows)} runs of the sweep", implausible)
     return 0
 
 
@@ -119,7 +161,13 @@ def cmd_summary(args):
     merged = {}
     for path in args.files:
         with open(path) as f:
-            merged.update({k: v for k, v in json.load(f).items() if k not in _REPORT_ONLY})
+            try:
+                values = json.load(f)
+            except ValueError as exc:  # (JSONDecodeError, UnicodeDecodeError)
+                raise UserError(f"{path}: not a metrics JSON file ({exc})") from None
+        if not isinstance(values, dict):
+            raise UserError(f"{path}: not a metrics JSON file (a JSON object expected)")
+        merged.update({k: v for k, v in values.items() if k not in _REPORT_ONLY})
     if "complete" in merged:  # (the run's check, integrity.json)
         merged["partial"] = not merged.pop("complete")
         merged.pop("topics", None)
@@ -132,6 +180,8 @@ def cmd_summary(args):
                          "clamped_commands", "refused_commands") if k in merged]
     for key in extra:
         print(f"{key.replace('_', ' '):<18}  {merged[key]}")
+    for node, count in (merged.get("restarts") or {}).items():
+        print(f"{'restarted':<18}  {node} ({count} time{'s' if count > 1 else ''}, --respawn)")
     return 0
 
 
@@ -241,7 +291,8 @@ def build_parser():
     _add_parameter_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object of metrics")
     p.add_argument("--csv", metavar="FILE", help="write every sample as CSV")
-    p.add_argument("--plot", metavar="FILE.png", help="write a paper-style figure")
+    p.add_argument("--plot", metavar="FILE.png", type=_figure_path,
+                   help="write a paper-style figure")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("reproduce", help="every scenario: figures, results.md, results.json")
@@ -259,7 +310,7 @@ def build_parser():
     p.add_argument("--grid", action="append", required=True, metavar="SECTION.KEY=V1,V2,...",
                    help="values of one parameter (or start:stop:count); repeat for more")
     _add_parameter_options(p)
-    p.add_argument("--jobs", type=int, help="worker processes (default: every core)")
+    p.add_argument("--jobs", type=_whole_positive, help="worker processes (default: every core)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sweep)
 
@@ -279,7 +330,7 @@ def build_parser():
 
     p = sub.add_parser("plot", help="the paper-style figure of a recorded bag")
     p.add_argument("bag", help="rosbag2 directory or .mcap file")
-    p.add_argument("--out", required=True, metavar="FILE.png")
+    p.add_argument("--out", required=True, metavar="FILE.png", type=_figure_path)
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("summary", help="print metrics JSON files (merged) as a table")
@@ -304,17 +355,10 @@ def build_parser():
     return parser
 
 
+@user_boundary("rigctl")
 def main(argv=None):
-    from .bag import BagError
     args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except BagError as exc:
-        print(f"rigctl: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except (rig_params.ParameterError, ValueError, OSError) as exc:
-        print(f"rigctl: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+    return args.func(args)
 
 
 if __name__ == "__main__":

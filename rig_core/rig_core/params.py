@@ -679,7 +679,7 @@ def from_text(text, origin="parameter text"):
     try:
         tree = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ParameterError(f"{origin}: not valid YAML ({exc})") from None
+        raise ParameterError(f"{origin}: not valid YAML ({yaml_problem(exc)})") from None
     flat = default_flat()
     _apply(flat, _overrides_from_tree(tree, origin), origin)
     return from_flat(flat)
@@ -697,8 +697,18 @@ def read_yaml_overrides(path):
         raise ParameterError(f"{path}: not a text file (byte {exc.start} is not UTF-8): a "
                              "parameter file is YAML") from None
     except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML ({exc})") from None
+        raise ParameterError(f"{path}: not valid YAML ({yaml_problem(exc)})") from None
+    if tree is None:
+        raise ParameterError(f"{path}: no parameters in it (an empty parameter file; give "
+                             "one with what it should change, or leave --params out)")
     return _overrides_from_tree(tree, path)
+
+
+def yaml_problem(exc):
+    """A YAML error in one line: what, at which line and column."""
+    mark = getattr(exc, "problem_mark", None)
+    what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    return f"{what} at line {mark.line + 1}, column {mark.column + 1}" if mark else what
 
 
 def _overrides_from_tree(tree, origin):

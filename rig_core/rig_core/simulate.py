@@ -22,6 +22,7 @@ from .controller import initial_state as controller_initial_state
 from .sensors import encoder_model, measure_encoders, new_angle_history
 from .metrics import run_metrics
 from .plant import plant_step, rest_state, torque_on_bit
+from .plausibility import trajectory_problems
 from . import scenarios as rig_scenarios
 
 # Columns of the kernel's output, in order.
@@ -170,14 +171,20 @@ def warm_up(params):
 def evaluate(scenario, params):
     """(Trajectory, metrics) of a scenario: the ``rigctl simulate --json`` object.
 
-    wall_s is the simulation's own time, after the kernels are loaded.
+    wall_s is the simulation's own time, after the kernels are loaded. A run whose
+    samples leave the plausibility limits has its problems under "implausible" (the
+    graph would have rejected those samples; the callers fail the run).
     """
     warm_up(params)
     started = time.perf_counter()
     run = simulate(params)
     wall_s = time.perf_counter() - started
-    return run, scenario_metrics(scenario, params, run.time_s, run.omega_b_rad_s,
-                                 run.motor_torque_nm, wall_s)
+    metrics = scenario_metrics(scenario, params, run.time_s, run.omega_b_rad_s,
+                               run.motor_torque_nm, wall_s)
+    problems = trajectory_problems(run, params.limits)
+    if problems:
+        metrics["implausible"] = problems
+    return run, metrics
 
 
 def scenario_metrics(scenario, params, time_s, omega_b, motor_torque_nm, wall_s):

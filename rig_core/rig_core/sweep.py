@@ -30,10 +30,13 @@ def parse_grid(text):
     if values.count(":") == 2 and "," not in values:
         try:
             start, stop, count = values.split(":")
-            return key, [float(v) for v in np.linspace(float(start), float(stop), int(count))]
+            count = int(count)
+            if count < 1:
+                raise ValueError
+            return key, [float(v) for v in np.linspace(float(start), float(stop), count)]
         except ValueError:
             raise ParameterError(f"--grid {text!r}: start:stop:count needs two numbers and a "
-                                 "whole count") from None
+                                 "whole count >= 1") from None
     return key, [yaml.safe_load(v) for v in values.split(",")]
 
 
@@ -47,7 +50,8 @@ def _run_chunk(scenario, params, chunk):
     rows = []
     for overrides in chunk:
         _, m = evaluate(scenario, params.replace(overrides))
-        rows.append({**overrides, **{k: m[k] for k in ROW_METRICS}})
+        rows.append({**overrides, **{k: m[k] for k in ROW_METRICS},
+                     "implausible": "; ".join(m.get("implausible", [])) or None})
     return rows
 
 

@@ -18,6 +18,7 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
+from rig_core import boundary
 from rig_core.params import ParameterError, flatten
 
 # Wall-clock seconds before a node says what it is waiting for.
@@ -40,7 +41,13 @@ STOP_TRACE_S = 10.0
 
 
 def main(node_class, name):
-    """Initialise rclpy, build the node (a bad parameter exits 2 naming it), run it.
+    """Initialise rclpy, build the node (a bad parameter exits 2 naming it), run it
+    (behind the user boundary: rig_core.boundary)."""
+    return boundary.run(name, _main, node_class, name)
+
+
+def _main(node_class, name):
+    """main()'s work.
 
     SIGINT and SIGTERM end the run, not the process: the node stops its loop, waits
     until its readers have acknowledged what it published (a writer's unacknowledged

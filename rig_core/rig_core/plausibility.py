@@ -1,0 +1,53 @@
+"""The plausibility limits (``limits.*``) as one rule for every place that applies
+them. A speed or torque beyond them, or not finite, is not a rig's: the graph's
+readers reject such a message (rig_ros.contract), and an offline run whose samples
+leave them fails (rigctl simulate, sweep, reproduce), as the same run would in the
+graph.
+"""
+
+import math
+
+import numpy as np
+
+
+def speed_problem(speed_rad_s, limits):
+    """What is wrong with a speed, or None. ``limits``: LimitsParams."""
+    if not math.isfinite(speed_rad_s):
+        return f"a non-finite speed ({speed_rad_s})"
+    if abs(speed_rad_s) > limits.max_speed_rad_s:
+        return (f"a speed of {speed_rad_s:g} rad/s, beyond limits.max_speed_rad_s = "
+                f"{limits.max_speed_rad_s:g} rad/s")
+    return None
+
+
+def torque_problem(torque_nm, limits):
+    """What is wrong with a torque, or None."""
+    if not math.isfinite(torque_nm):
+        return f"a non-finite torque ({torque_nm})"
+    if abs(torque_nm) > limits.max_torque_nm:
+        return (f"a torque of {torque_nm:g} N m, beyond limits.max_torque_nm = "
+                f"{limits.max_torque_nm:g} N m")
+    return None
+
+
+# Columns of a run checked against the limits, as the graph's readers check them:
+# the encoders' speeds (controller), the command (converter), the applied torque
+# (simulator; the observer-fed controller).
+CHECKED_COLUMNS = (("omega_t_rad_s", speed_problem), ("omega_b_rad_s", speed_problem),
+                   ("command_torque_nm", torque_problem), ("motor_torque_nm", torque_problem))
+
+
+def trajectory_problems(run, limits):
+    """One sentence per checked column of a run (rig_core.simulate.Trajectory) that
+    leaves the limits: the first offending sample, its time and how many there are."""
+    problems = []
+    for column, problem_of in CHECKED_COLUMNS:
+        values = np.asarray(getattr(run, column), dtype=float)
+        limit = limits.max_speed_rad_s if problem_of is speed_problem else limits.max_torque_nm
+        bad = np.flatnonzero(~(np.abs(values) <= limit))  # (NaN compares false)
+        if bad.size:
+            first = int(bad[0])
+            problems.append(f"{column}: {problem_of(float(values[first]), limits)} at "
+                            f"t = {float(run.time_s[first]):g} s ({bad.size} of {values.size} "
+                            "samples); the node graph would reject it")
+    return problems
