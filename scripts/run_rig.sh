@@ -104,7 +104,12 @@ while [ $# -gt 0 ]; do
     --daq-config) need "$@"; daq_config=$2; shift 2 ;;
     --dry-run) dry_run=1; shift ;;
     --respawn) respawn=1; shift ;;
-    --wrap) need "$@"; [[ "$2" == *=* ]] || die "--wrap needs NODE=COMMAND, not '$2'"
+    --wrap) need "$@"; [[ "$2" == ?*=?* ]] || die "--wrap needs NODE=COMMAND, not '$2'"
+            case "${2%%=*}" in
+              rig_sim_node|daq_bridge_node|smc_controller_node|actuator_node|rig_monitor) ;;
+              *) die "--wrap ${2%%=*}: not a node of the run (rig_sim_node, daq_bridge_node," \
+                     "smc_controller_node, actuator_node, rig_monitor)" ;;
+            esac
             wrap[${2%%=*}]=${2#*=}; shift 2 ;;
     --json) json=1; shift ;;
     --out) need "$@"; out_dir=$2; shift 2 ;;
@@ -220,11 +225,13 @@ mkdir -p "$run_dir" || { rm -f "$params_tmp"; die "cannot create $run_dir"; }
 mv "$params_tmp" "$run_dir/params.yaml"
 daq_args=()
 [ -n "$daq_config" ] && daq_args=(-p "daq_config:=$daq_config")
-if [ $dry_run = 1 ]; then
+if [ $dry_run = 1 ]; then  # (nothing of it to keep, unless asked with --out)
   dry_args=(--dry-run --params "$run_dir/params.yaml")
   [ -n "$daq_config" ] && dry_args+=(--daq-config "$daq_config")
   ros2 run daq_bridge_node daq_bridge_node "${dry_args[@]}"
-  exit $?
+  status=$?
+  [ -z "$out_dir" ] && rm -rf "$run_dir"
+  exit $status
 fi
 
 ros_args=(--ros-args --params-file "$run_dir/params.yaml" -p "time_mode:=$mode")
@@ -353,7 +360,7 @@ done
 check=(ros2 run rig_core rigctl run-check "$run_dir" --time-mode "$mode" --plant "$plant")
 [ -n "$bag" ] && [ -d "$bag" ] && check+=(--bag "$bag")
 [ $interrupted = 1 ] && check+=(--interrupted)
-for name in $(printf '%s\n' "${respawned[@]}" | sort -u); do check+=(--respawned "$name"); done
+for name in "${respawned[@]}"; do check+=(--respawned "$name"); done  # once per restart
 "${check[@]}"
 check_code=$?
 if [ -f "$run_dir/metrics.json" ]; then

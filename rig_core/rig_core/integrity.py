@@ -67,6 +67,8 @@ class RunFacts:
         # nodes restarted mid-run (--respawn): the report is their last process's, so
         # what they sent is judged by what their readers got, what they received not at all
         self.respawned = frozenset(respawned)
+        # {node: how many times it was restarted} (a node named once per restart)
+        self.restarts = {node: list(respawned).count(node) for node in sorted(self.respawned)}
 
     @property
     def plant_node(self):
@@ -94,13 +96,14 @@ def check(reports, facts):
     if plant is None:
         return {"complete": False, "problems": [f"{facts.plant_node} left no report: the run's "
                                                 "samples cannot be checked"],
-                "warnings": [], "topics": []}
+                "warnings": [], "topics": [], "restarts": facts.restarts}
     samples = _stamps(plant, "published", ENCODERS)
     if len(samples) < facts.n:
         problems.append(f"short run: {facts.plant_node} published {len(samples)} of the "
                         f"{facts.n} samples asked for")
     if not len(samples):
-        return {"complete": False, "problems": problems, "warnings": warnings, "topics": rows}
+        return {"complete": False, "problems": problems, "warnings": warnings, "topics": rows,
+                "restarts": facts.restarts}
     first, last = samples[0], samples[-1]
     h, d = facts.h_ns, facts.d
     in_run = lambda stamps: stamps[(stamps >= first) & (stamps <= last)]  # noqa: E731
@@ -183,7 +186,8 @@ def check(reports, facts):
                 problems.append(f"{topic}: {node} rejected {count} message(s) with a bad value")
         for name in report.get("foreign_nodes", []):
             warnings.append(f"a node outside this run is on its ROS domain: {name}")
-    return {"complete": not problems, "problems": problems, "warnings": warnings, "topics": rows}
+    return {"complete": not problems, "problems": problems, "warnings": warnings, "topics": rows,
+            "restarts": facts.restarts}
 
 
 def table(result):
@@ -195,13 +199,17 @@ def table(result):
 
 
 def load_reports(paths):
-    """{node: report} from report files (a file that is not there is left out)."""
+    """{node: report} from report files (a file that is not there, or that a node
+    killed while writing it left unreadable, is left out: the check then names that
+    node's report as missing)."""
     reports = {}
     for path in paths:
         try:
             with open(path) as f:
                 report = json.load(f)
-        except FileNotFoundError:
+        except (FileNotFoundError, ValueError):  # (JSONDecodeError, UnicodeDecodeError)
+            continue
+        if not isinstance(report, dict):
             continue
         reports[report.get("node", str(path))] = report
     return reports

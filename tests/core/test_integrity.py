@@ -134,6 +134,10 @@ def test_a_respawned_node_is_judged_by_what_its_readers_got():
     result = check(r, RunFacts(N, H, D, "lockstep", respawned=["smc_controller_node"]))
     assert result["complete"], result["problems"]
     assert result["warnings"][0].startswith("smc_controller_node was restarted mid-run")
+    assert result["restarts"] == {"smc_controller_node": 1}
+    twice = RunFacts(N, H, D, "lockstep", respawned=["smc_controller_node"] * 2 + ["actuator_node"])
+    assert twice.restarts == {"actuator_node": 1, "smc_controller_node": 2}
+    assert check(r, RunFacts(N, H, D, "lockstep"))["restarts"] == {}
     # a command that reached neither the converter nor the monitor is still missing
     r["actuator_node"]["received_stamps"]["/rig/torque_command"] = runs(range(1, N))
     result = check(r, RunFacts(N, H, D, "lockstep", respawned=["smc_controller_node"]))

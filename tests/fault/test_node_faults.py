@@ -184,6 +184,7 @@ def test_a_killed_node_is_restarted_and_the_lockstep_run_resumes(tmp_path, ros_e
     reference, _ = offline(tmp_path, "fig8a", *LATE_ON, *controller)
     m = run.metrics
     assert m["samples_received"] == 6001
+    assert m["restarts"] == {node: 1}  # the metrics say so (issue 13: they did not)
     if controller:  # the converter's torques the new observer had missed
         assert "a new reader of /rig/motor_torque: publishing the last" in run.log("actuator_node")
     # What the killed node had sent and not yet delivered to the monitor died with it
