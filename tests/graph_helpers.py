@@ -1,6 +1,7 @@
 """Helpers for tests that run the node graph (each with the ros_env fixture: its own
 ROS domain and localhost-only discovery, so that runs never cross-talk)."""
 
+import fcntl
 import itertools
 import json
 import os
@@ -16,8 +17,21 @@ LOG_TAIL_LINES = 12
 
 
 def new_domain_id():
-    # 1..100 (larger ids reach Linux's ephemeral ports), distinct within a session
-    return 1 + (os.getpid() * 7 + next(_domains)) % 100
+    """1..100 (larger ids reach Linux's ephemeral ports), distinct within a session and
+    not held by a run_rig.sh on this host at the time (its lock per id), which would
+    refuse it."""
+    lock_dir = os.environ.get("RIG_DOMAIN_LOCK_DIR", "/tmp/rig_ros_domains")
+    for _ in range(100):
+        domain = 1 + (os.getpid() * 7 + next(_domains)) % 100
+        try:
+            with open(os.path.join(lock_dir, f"{domain}.lock"), "a") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            continue  # a run holds it
+        except OSError:
+            pass  # no lock folder yet: nobody holds any
+        return domain
+    raise RuntimeError(f"every ROS domain id is held by a run_rig.sh (locks in {lock_dir})")
 
 
 class GraphRun:
@@ -70,11 +84,16 @@ class GraphRun:
         return None
 
     def wait_for_log(self, node, text, timeout=60):
+        """True once the node's log holds ``text``; False after ``timeout`` s or as soon
+        as run_rig.sh has ended without it (its stderr is then in self.stderr)."""
         deadline = time.monotonic() + timeout
+        path = self.out_dir / f"{node}.log"
         while time.monotonic() < deadline:
-            path = self.out_dir / f"{node}.log"
             if path.exists() and text in path.read_text():
                 return True
+            if self.process.poll() is not None:
+                self.wait()
+                return path.exists() and text in path.read_text()
             time.sleep(0.1)
         return False
 
