@@ -6,10 +6,10 @@ validation.
 Four Python processes (sim, controller, converter, monitor), each one rclpy node that
 receives with rig_ros.inbox.Inbox and publishes through Inbox.publisher, with the QoS
 of the rig's topics (contract.rig_qos), the same readers on every topic
-(run_rig.sh's expected_readers: the controller, the converter and the monitor read
-/clock through rclpy's sim time), the same start order and waits for readers, and the
-environment run_rig.sh sets (SYNCHRONOUS publication, the rig's Fast DDS profile,
-localhost discovery, a domain id of its own). Per sample k:
+(run_rig.sh's expected_readers; no node reads /clock, none runs on sim time), the
+same start order and waits for readers, and the environment run_rig.sh sets
+(SYNCHRONOUS publication, the rig's Fast DDS profile, localhost discovery, a domain
+id of its own). Per sample k:
 
 - sim: publishes /clock, /rig/encoders and /rig/bit_load stamped t_k, then receives
   until the /rig/motor_torque stamped t_k is in (and the lead bound max_lead_samples
@@ -50,7 +50,7 @@ MAX_LEAD_SAMPLES = 50   # rig_sim_node's setting
 OPEN_LOOP_NM = 39.57    # controller.open_loop_torque_nm of fig8a
 # run_rig.sh's readers for the sim plant, no observer, no recorder
 READERS = ("/rig/encoders=2,/rig/torque_command=2,/rig/motor_torque=2,/rig/bit_load=0,"
-           "/rig/controller_state=0,/clock=3,/rig/bit_estimate=0")
+           "/rig/controller_state=0,/clock=0,/rig/bit_estimate=0")
 LOOP_START, LOOP_DONE = "lockstep run:", "lockstep run done"  # the sim's log lines
 
 
@@ -62,7 +62,6 @@ def _role_main(args):
     import rclpy
     from geometry_msgs.msg import WrenchStamped
     from rclpy.node import Node
-    from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
@@ -75,8 +74,6 @@ def _role_main(args):
     name = {"sim": "rig_sim_node", "controller": "smc_controller_node",
             "converter": "actuator_node", "monitor": "rig_monitor"}[args.role]
     node = Node(name)
-    if args.role != "sim":  # lockstep: every node but the sim runs on sim time (/clock)
-        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
     node.inbox = inbox = Inbox(node)
     signal.signal(signal.SIGINT, inbox.request_stop)
     signal.signal(signal.SIGTERM, inbox.request_stop)

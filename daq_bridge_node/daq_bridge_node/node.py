@@ -47,7 +47,7 @@ PACKAGE = "daq_bridge_node"
 class DaqBridgeNode(Node):
     def __init__(self):
         super().__init__(PACKAGE)
-        self.params, self.settings = parameters.declare(self, PACKAGE, owns_time=True)
+        self.params, self.settings = parameters.declare(self, PACKAGE)
         self.daq = daq_config.load(self.settings["daq_config"] or None)
         self.lockstep = self.settings["time_mode"] == "lockstep"
         if self.lockstep and self.daq.backend != "model":

@@ -17,7 +17,6 @@ import yaml
 from ament_index_python.packages import get_package_share_directory
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.parameter import Parameter
 
 from rig_core import params as rig_params
 
@@ -41,10 +40,13 @@ def _declare(node, key, default, description, dynamic):
         raise rig_params.ParameterError(f"{key}: {exc}") from None
 
 
-def declare(node, package, owns_time=False):
+def declare(node, package):
     """Declare and validate; returns (RigParams, {setting: value}).
 
-    In lockstep every node but the one that owns time runs on sim time (/clock).
+    No node is put on sim time: in lockstep they all compute from the messages' stamps
+    and none needs ROS time (only /diagnostics is stamped with it: wall time), so no
+    node of the loop reads /clock (reading it cost each of them a message and a time
+    update per sample). ``use_sim_time`` may still be set like any ROS parameter.
 
     Raises rig_core.params.ParameterError naming the key on any bad or unknown value.
     """
@@ -69,7 +71,4 @@ def declare(node, package, owns_time=False):
     if settings.get("time_mode", TIME_MODES[0]) not in TIME_MODES:
         raise rig_params.ParameterError(f"time_mode = {settings['time_mode']!r}: must be one of "
                                         + ", ".join(TIME_MODES))
-    params = rig_params.from_flat(flat)
-    if settings.get("time_mode") == "lockstep" and not owns_time:
-        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
-    return params, settings
+    return rig_params.from_flat(flat), settings

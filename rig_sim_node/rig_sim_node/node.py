@@ -38,7 +38,7 @@ PACKAGE = "rig_sim_node"
 class RigSimNode(Node):
     def __init__(self):
         super().__init__(PACKAGE)
-        self.params, self.settings = parameters.declare(self, PACKAGE, owns_time=True)
+        self.params, self.settings = parameters.declare(self, PACKAGE)
         qos = contract.rig_qos()
         self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
         self.h_s = self.params.run.sample_period_s
