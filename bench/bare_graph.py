@@ -9,13 +9,14 @@ of the rig's topics (contract.rig_qos), the same readers on every topic
 (run_rig.sh's expected_readers; no node reads /clock, none runs on sim time), the
 same start order and waits for readers, and the environment run_rig.sh sets
 (SYNCHRONOUS publication, the rig's Fast DDS profile, localhost discovery, a domain
-id of its own). Per sample k:
+id of its own). A topic without a reader is not published, as in the graph. Per
+sample k:
 
-- sim: publishes /clock, /rig/encoders and /rig/bit_load stamped t_k, then receives
-  until the /rig/motor_torque stamped t_k is in (and the lead bound max_lead_samples
-  holds); no plant step;
-- controller: answers each /rig/encoders sample with /rig/torque_command and
-  /rig/controller_state of its stamp; no control law;
+- sim: publishes /rig/encoders stamped t_k (and /clock and /rig/bit_load, if they have
+  a reader), then receives until the /rig/motor_torque stamped t_k is in (and the lead
+  bound max_lead_samples holds); no plant step;
+- controller: answers each /rig/encoders sample with /rig/torque_command (and
+  /rig/controller_state, if it has a reader) of its stamp; no control law;
 - converter: publishes each command as /rig/motor_torque stamped tau later (and the
   open-loop hold for the first tau at the first command); no saturation;
 - monitor: reads /rig/encoders, /rig/torque_command and /rig/motor_torque, counts
@@ -106,9 +107,12 @@ def _role_main(args):
         cpu0, wall0 = time.process_time(), time.monotonic()
         for k in range(n):
             stamp = k * h_ns
-            clock_pub.publish(Clock(clock=contract.to_stamp(stamp)))
+            bit_load = bit_load_pub.has_readers()
+            if clock_pub.has_readers():
+                clock_pub.publish(Clock(clock=contract.to_stamp(stamp)))
             encoders_pub.publish(contract.encoders_msg(stamp, 0.0, 0.0, 0.0, 0.0))
-            bit_load_pub.publish(contract.wrench_msg(stamp, 0.0, 0.0))
+            if bit_load:
+                bit_load_pub.publish(contract.wrench_msg(stamp, 0.0, 0.0))
             if not inbox.spin_until(lambda: stamp in torques
                                     and newest[0] >= min(stamp - lead_ns, last_ns)):
                 return 1
@@ -126,7 +130,8 @@ def _role_main(args):
         def on_encoders(msg):
             stamp = contract.from_stamp(msg.header.stamp)
             command_pub.publish(contract.wrench_msg(stamp, output.torque_nm))
-            state_pub.publish(contract.controller_state_msg(stamp, output))
+            if state_pub.has_readers():
+                state_pub.publish(contract.controller_state_msg(stamp, output))
             answered[0] += 1
         gc.freeze()
         if not wait_for_all_readers(node, [command_pub, state_pub], args.readers):

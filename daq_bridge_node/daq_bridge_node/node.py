@@ -121,12 +121,14 @@ class DaqBridgeNode(Node):
 
     # -- samples -------------------------------------------------------------------
     def publish_sample(self, stamp_ns, sample):
-        if self.clock_pub is not None:
+        # (/clock and /rig/bit_load only when they have a reader: a recorder, a viewer)
+        if self.clock_pub is not None and self.clock_pub.has_readers():
             self.clock_pub.publish(Clock(clock=contract.to_stamp(stamp_ns)))
         self.encoders_pub.publish(contract.encoders_msg(
             stamp_ns, sample.theta_t, sample.theta_b, sample.omega_t, sample.omega_b))
-        self.bit_load_pub.publish(contract.wrench_msg(stamp_ns, sample.torque_on_bit_nm,
-                                                      sample.weight_on_bit_n))
+        if self.bit_load_pub.has_readers():
+            self.bit_load_pub.publish(contract.wrench_msg(stamp_ns, sample.torque_on_bit_nm,
+                                                          sample.weight_on_bit_n))
         self.samples += 1
 
     def publish_motor_torque(self, stamp_ns):

@@ -66,11 +66,25 @@ class _Publisher:
     so once, until the dead reader is dropped (or the node is stopped)."""
 
     RETRY_PERIOD_S = 0.01
+    # has_readers() looks at the matched readers at most this often (wall s)
+    READERS_LOOK_PERIOD_S = 0.05
 
     def __init__(self, publisher, inbox):
         self._publisher, self._inbox = publisher, inbox
         self.published = 0
         self.stamps = set() if publisher.topic_name in contract.STAMPED_TOPICS else None
+        self._readers, self._readers_look_s = 0, 0.0
+
+    def has_readers(self):
+        """Is a reader matched? (looked up at most every READERS_LOOK_PERIOD_S: a reader
+        that comes later gets the messages from then on, as any volatile reader). A
+        topic nobody reads is not worth building and sending each message for (a
+        sample's /rig/bit_load, /clock and /rig/controller_state without a recorder)."""
+        now_s = time.monotonic()
+        if now_s >= self._readers_look_s:
+            self._readers_look_s = now_s + self.READERS_LOOK_PERIOD_S
+            self._readers = self._publisher.get_subscription_count()
+        return self._readers > 0
 
     def publish(self, msg):
         self.published += 1

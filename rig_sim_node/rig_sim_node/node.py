@@ -102,15 +102,21 @@ class RigSimNode(Node):
             self.arrivals.append((stamp, time.time_ns()))
 
     def publish_sample(self, stamp_ns):
+        """The sample at stamp_ns on /rig/encoders, and on /rig/bit_load and /clock
+        (lockstep) if they have a reader."""
+        bit_load = self.bit_load_pub.has_readers()
         *encoders, weight_n, torque_nm = self.instruments.read(
-            self.state, torque_on_bit(self.state, self.plant, self.bit), self.params.bit.W_b)
+            self.state, torque_on_bit(self.state, self.plant, self.bit) if bit_load else 0.0,
+            self.params.bit.W_b)
         messages = (contract.encoders_msg(stamp_ns, *encoders),
-                    contract.wrench_msg(stamp_ns, torque_nm, weight_n))
+                    contract.wrench_msg(stamp_ns, torque_nm, weight_n) if bit_load else None)
         if self.settings["time_mode"] == "lockstep":
-            self.clock_pub.publish(Clock(clock=contract.to_stamp(stamp_ns)))
+            if self.clock_pub.has_readers():
+                self.clock_pub.publish(Clock(clock=contract.to_stamp(stamp_ns)))
             self.recent.append((stamp_ns, messages))
         self.encoders_pub.publish(messages[0])
-        self.bit_load_pub.publish(messages[1])
+        if bit_load:
+            self.bit_load_pub.publish(messages[1])
         self.samples_run += 1
 
     def check_readers(self):
@@ -125,7 +131,8 @@ class RigSimNode(Node):
                 f"sample(s) from {again[0][0] / 1e9:.6f} s whose torques have not come")
             for _, (encoders, bit_load) in again:
                 self.encoders_pub.publish(encoders)
-                self.bit_load_pub.publish(bit_load)
+                if bit_load is not None:
+                    self.bit_load_pub.publish(bit_load)
             self.republished += len(again)
         self.diagnostics.tick()
 

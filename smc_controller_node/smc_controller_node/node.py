@@ -214,7 +214,7 @@ class SmcControllerNode(Node):
                                               omega_b, previous_motor_torque_nm, self.control,
                                               self.memory)
         self.publish(stamp, output, recorded=True)
-        if self.control.use_observer:
+        if self.control.use_observer and self.estimate_pub.has_readers():
             self.estimate_pub.publish(contract.bit_estimate_msg(stamp, self.memory.estimate))
 
     def publish(self, stamp, output, recorded=False):
@@ -232,7 +232,8 @@ class SmcControllerNode(Node):
         a restarted converter)."""
         command = contract.wrench_msg(stamp, output.torque_nm)
         self.command_pub.publish(command)
-        self.state_pub.publish(contract.controller_state_msg(stamp, output))
+        if self.state_pub.has_readers():  # (a recorder, a viewer)
+            self.state_pub.publish(contract.controller_state_msg(stamp, output))
         if self.lockstep and keep:
             self.resender.messages.append(command)
 
