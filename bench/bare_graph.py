@@ -19,8 +19,9 @@ sample k:
   /rig/controller_state, if it has a reader) of its stamp; no control law;
 - converter: publishes each command as /rig/motor_torque stamped tau later (and the
   open-loop hold for the first tau at the first command); no saturation;
-- monitor: reads /rig/encoders, /rig/torque_command and /rig/motor_torque, counts
-  them, and measures the wall time from the first sample to the last (as rig_monitor).
+- monitor: reads /rig/encoders, /rig/torque_command and /rig/motor_torque, looking
+  every 5 ms (rig_monitor's poll_period_s in lockstep), counts them, and measures the
+  wall time from the first sample to the last (as rig_monitor).
 
 RTF = simulated time / that wall time.
 
@@ -49,6 +50,7 @@ SAMPLE_PERIOD_S = 0.01
 DELAY_S = 0.4           # actuator.delay_s of fig8a
 MAX_LEAD_SAMPLES = 50   # rig_sim_node's setting
 OPEN_LOOP_NM = 39.57    # controller.open_loop_torque_nm of fig8a
+POLL_PERIOD_S = 0.005   # rig_monitor's poll_period_s
 # run_rig.sh's readers for the sim plant, no observer, no recorder
 READERS = ("/rig/encoders=2,/rig/torque_command=2,/rig/motor_torque=2,/rig/bit_load=0,"
            "/rig/controller_state=0,/clock=0,/rig/bit_estimate=0")
@@ -180,7 +182,7 @@ def _role_main(args):
         inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, on_command, qos)
         inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, on_motor, qos)
         gc.freeze()
-        inbox.spin_until(lambda: min(counts.values()) >= n)
+        inbox.poll_until(lambda: min(counts.values()) >= n, POLL_PERIOD_S)
         wall_s = times["last"] - times["first"] if "last" in times else 0.0
         result = {"samples": counts["encoders"], "commands": counts["commands"],
                   "motor_torques": counts["motor"], "samples_expected": n, "wall_s": wall_s,

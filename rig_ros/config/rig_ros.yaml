@@ -14,3 +14,5 @@ rig_monitor:
     graph_check_period_s: 1.0  # wall s between looks for nodes outside the run
     report_path: ""            # write what was received per topic (JSON) here, for the run's check
     diagnostics_period_s: 1.0  # wall s between /diagnostics messages
+    poll_period_s: 0.005       # lockstep: wall s between looks at what came (an observer, it
+                               # need not wake at each message; realtime: it does)

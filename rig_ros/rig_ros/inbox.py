@@ -385,6 +385,19 @@ class Inbox:
             if timeout > 0:
                 self.wait(timeout)
 
+    def poll_until(self, done, period_s):
+        """Receive until done() is true, draining every ``period_s`` of wall time instead
+        of waking at each message; False if the context shut down first. For a reliable
+        observer outside the loop (rig_monitor in lockstep): its readers keep what comes
+        meanwhile, and a wake-up per message cost more than its own work."""
+        while True:
+            self.drain()
+            if done():
+                return True
+            if not self.ok():
+                return False
+            time.sleep(period_s)
+
     def close(self):
         """Stop the service thread (before the node is destroyed)."""
         self._executor.shutdown(timeout_sec=1.0)

@@ -134,7 +134,11 @@ class RigMonitor(Node):
                 >= self.n)
 
     def run(self):
-        self.inbox.spin_until(self.complete)  # or until stopped (SIGINT from run_rig.sh)
+        # or until stopped (SIGINT from run_rig.sh); lockstep: a look every poll_period_s
+        if self.settings["time_mode"] == "lockstep":
+            self.inbox.poll_until(self.complete, self.settings["poll_period_s"])
+        else:
+            self.inbox.spin_until(self.complete)
         while self.inbox.drain():  # what came before the stop
             pass
         self.finish()
