@@ -2,16 +2,20 @@
 
 rclpy (Jazzy) hands out a message's timestamps and sequence numbers but not the GID
 of the publisher that sent it, which rcl's rmw_message_info_t carries. So this calls
-rcl_take_serialized_message through ctypes on the subscription's rcl handle, and
-deserializes with rclpy's own deserialize_message. Measured here: the same cost per
-message as rclpy's take_message (about 38 us for a WrenchStamped).
+rcl through ctypes on the subscription's rcl handle, as rclpy's take_message does:
+rcl_take into a C message of the type (made once with the type support's own create
+function and reused) and the type support's convert_to_py, or, for a raw
+subscription, rcl_take_serialized_message. Measured here: the cost of rclpy's
+take_message or less (a JointState 13-16 us, a WrenchStamped 18-24 us; taking the
+serialized message and deserializing it, as this did before, cost 5-10 us more).
 """
 
 import ctypes
 import ctypes.util
 import os
+import weakref
 
-from rclpy.serialization import deserialize_message
+from rclpy.type_support import check_for_type_support
 
 RCL_RET_OK = 0
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
@@ -60,6 +64,26 @@ _rcutils.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(_Uint8Array), ctype
                                               ctypes.POINTER(_Allocator)]
 _rcl.rcl_take_serialized_message.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Uint8Array),
                                              ctypes.POINTER(_MessageInfo), ctypes.c_void_p]
+_rcl.rcl_take.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.POINTER(_MessageInfo),
+                          ctypes.c_void_p]
+_capsule_pointer = ctypes.pythonapi.PyCapsule_GetPointer
+_capsule_pointer.restype = ctypes.c_void_p
+_capsule_pointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+
+
+class _TypeSupport:
+    """A message type's C functions, from the capsules rclpy's generated class holds:
+    create and destroy a C message, convert one to its Python message (a new
+    reference; PYFUNCTYPE, as it works on Python objects with the GIL held)."""
+
+    def __init__(self, msg_type):
+        check_for_type_support(msg_type)
+        self.create = ctypes.CFUNCTYPE(ctypes.c_void_p)(
+            _capsule_pointer(msg_type._CREATE_ROS_MESSAGE, None))
+        self.destroy = ctypes.CFUNCTYPE(None, ctypes.c_void_p)(
+            _capsule_pointer(msg_type._DESTROY_ROS_MESSAGE, None))
+        self.to_py = ctypes.PYFUNCTYPE(ctypes.py_object, ctypes.c_void_p)(
+            _capsule_pointer(msg_type._CONVERT_TO_PY, None))
 
 
 class Taker:
@@ -69,22 +93,44 @@ class Taker:
         self.subscription = subscription
         self.pointer = subscription.handle.pointer
         self.msg_type, self.raw = subscription.msg_type, subscription.raw
-        self._allocator = _rcutils.rcutils_get_default_allocator()
-        self._buffer = _Uint8Array()
-        if _rcutils.rcutils_uint8_array_init(ctypes.byref(self._buffer), INITIAL_CAPACITY,
-                                             ctypes.byref(self._allocator)) != RCL_RET_OK:
-            raise MemoryError("rcutils_uint8_array_init failed")
         self._info = _MessageInfo()
-        self._buffer_ref, self._info_ref = ctypes.byref(self._buffer), ctypes.byref(self._info)
+        self._info_ref = ctypes.byref(self._info)
+        self._gid = self._info.publisher_gid.data
+        if self.raw:
+            self._allocator = _rcutils.rcutils_get_default_allocator()
+            self._buffer = _Uint8Array()
+            if _rcutils.rcutils_uint8_array_init(ctypes.byref(self._buffer), INITIAL_CAPACITY,
+                                                 ctypes.byref(self._allocator)) != RCL_RET_OK:
+                raise MemoryError("rcutils_uint8_array_init failed")
+            self._buffer_ref = ctypes.byref(self._buffer)
+            self.take = self._take_serialized
+        else:
+            support = _TypeSupport(self.msg_type)
+            # one C message, taken into again and again (the middleware's deserializer
+            # resizes its sequences and strings), freed with the Taker
+            self._message = support.create()
+            if not self._message:
+                raise MemoryError(f"cannot create a C {self.msg_type.__name__}")
+            self._to_py = support.to_py
+            weakref.finalize(self, support.destroy, self._message)
+            self.take = self._take_message
 
-    def take(self):
+    def _failed(self, ret, call):
+        raise RuntimeError(f"{self.subscription.topic_name}: {call} returned {ret}")
+
+    def _take_message(self):
+        ret = _rcl.rcl_take(self.pointer, self._message, self._info_ref, None)
+        if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
+            return None
+        if ret != RCL_RET_OK:
+            self._failed(ret, "rcl_take")
+        return self._to_py(self._message), bytes(self._gid)
+
+    def _take_serialized(self):
         ret = _rcl.rcl_take_serialized_message(self.pointer, self._buffer_ref, self._info_ref,
                                                None)
         if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
             return None
         if ret != RCL_RET_OK:
-            raise RuntimeError(f"{self.subscription.topic_name}: rcl_take_serialized_message "
-                               f"returned {ret}")
-        data = ctypes.string_at(self._buffer.buffer, self._buffer.buffer_length)
-        gid = bytes(self._info.publisher_gid.data)
-        return (data if self.raw else deserialize_message(data, self.msg_type)), gid
+            self._failed(ret, "rcl_take_serialized_message")
+        return ctypes.string_at(self._buffer.buffer, self._buffer.buffer_length), bytes(self._gid)
