@@ -20,6 +20,7 @@ import heapq
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
+from rig_core._jit import direct
 from rig_core.actuator import saturate
 from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
@@ -37,7 +38,8 @@ class ActuatorNode(Node):
         self.qos = qos = contract.rig_qos()
         self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
         self.model = self.params.converter_model()
-        saturate(0.0, self.model)  # load the compiled kernel now
+        # the kernel, loaded now, called without numba's dispatch (rig_core._jit.direct)
+        self.saturate = direct(saturate, 0.0, self.model)
         self.h_ns = contract.sample_period_ns(self.params.run.sample_period_s)
         self.lockstep = self.settings["time_mode"] == "lockstep"
         # lockstep counts whole samples; realtime delays by the ROS clock
@@ -76,7 +78,7 @@ class ActuatorNode(Node):
                                                self.get_clock().now().nanoseconds)
 
     def apply(self, stamp_ns, command_nm):
-        torque = contract.wrench_msg(stamp_ns, saturate(command_nm, self.model))
+        torque = contract.wrench_msg(stamp_ns, self.saturate(float(command_nm), self.model))
         self.motor_pub.publish(torque)
         if self.lockstep:
             self.resender.messages.append(torque)

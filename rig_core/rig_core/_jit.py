@@ -42,3 +42,18 @@ def njit(function):
     if _numba is None:
         return function
     return _numba.njit(cache=True, nogil=True)(function)
+
+
+def direct(kernel, *args):
+    """``kernel`` compiled for the types of ``args`` (an example call, so they must be
+    throwaway: a kernel may update its arrays in place), as a function that skips
+    numba's dispatch. The dispatcher types every argument at each call, a fingerprint
+    of each nested tuple, which cost more than the kernel itself in the nodes' calls
+    once per sample (control_step 9 us, 3.6 us direct; plant_step 3.1, 1.7). The very
+    same machine code runs; the caller must pass arguments of those same types.
+    Without numba: the function itself."""
+    if _numba is None or not hasattr(kernel, "overloads"):
+        return kernel
+    kernel(*args)
+    overload = kernel.overloads.get(tuple(kernel.typeof_pyval(a) for a in args))
+    return kernel if overload is None else overload.entry_point

@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import direct, njit
 
 # Edges counted per pulse (line) of a quadrature encoder, by decoding type.
 EDGES_PER_PULSE = {"X1": 1, "X2": 2, "X4": 4}
@@ -112,15 +112,17 @@ class Instruments:
         self.daq = params.sensors.model == "daq"
         self.noise = np.random.default_rng(int(params.sensors.noise_seed))
         self.sample = 0
-        measure_encoders(0.0, 0.0, 0.0, 0.0, new_angle_history(self.encoders.window_samples), 0,
-                         self.encoders, 1.0)  # load the kernel now
+        # the kernel, loaded now, called without numba's dispatch (_jit.direct)
+        self.measure_encoders = direct(measure_encoders, 0.0, 0.0, 0.0, 0.0,
+                                       new_angle_history(self.encoders.window_samples), 0,
+                                       self.encoders, 1.0)
 
     def read(self, state, torque_on_bit_nm, weight_on_bit_n):
         """(th_t, th_b, w_t, w_b, W_b, T_b) as measured; one call per sample, in order."""
         s = self.params.sensors
-        encoders = measure_encoders(state.theta_t, state.theta_b, state.omega_t, state.omega_b,
-                                    self.history, self.sample, self.encoders,
-                                    self.params.run.sample_period_s)
+        encoders = self.measure_encoders(state.theta_t, state.theta_b, state.omega_t,
+                                         state.omega_b, self.history, self.sample,
+                                         self.encoders, self.params.run.sample_period_s)
         self.sample += 1
         if self.daq:
             weight_on_bit_n += self.noise.normal(0.0, s.load_cell_force_noise_n)

@@ -23,6 +23,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from rig_core._jit import direct
 from rig_core.plant import plant_step, rest_state, torque_on_bit
 from rig_core.sensors import Instruments
 from rig_ros import contract, parameters
@@ -47,9 +48,11 @@ class RigSimNode(Node):
         self.substeps = self.params.substeps
         self.delay_samples = self.params.converter_model().delay_samples
         self.state = rest_state()
-        self.step(0.0)  # load the compiled kernels now, not at the first sample
-        torque_on_bit(self.state, self.plant, self.bit)
-        self.state = rest_state()
+        # the compiled kernels, loaded now (not at the first sample), called without
+        # numba's dispatch (rig_core._jit.direct)
+        self.plant_step = direct(plant_step, self.state, 0.0, self.h_s, self.substeps,
+                                 self.plant, self.bit)
+        self.torque_on_bit = direct(torque_on_bit, self.state, self.plant, self.bit)
         self.instruments = Instruments(self.params)
         self.encoders_pub = self.inbox.publisher(JointState, contract.ENCODERS, qos)
         self.bit_load_pub = self.inbox.publisher(WrenchStamped, contract.BIT_LOAD, qos)
@@ -106,7 +109,7 @@ class RigSimNode(Node):
         (lockstep) if they have a reader."""
         bit_load = self.bit_load_pub.has_readers()
         *encoders, weight_n, torque_nm = self.instruments.read(
-            self.state, torque_on_bit(self.state, self.plant, self.bit) if bit_load else 0.0,
+            self.state, self.torque_on_bit(self.state, self.plant, self.bit) if bit_load else 0.0,
             self.params.bit.W_b)
         messages = (contract.encoders_msg(stamp_ns, *encoders),
                     contract.wrench_msg(stamp_ns, torque_nm, weight_n) if bit_load else None)
@@ -137,8 +140,8 @@ class RigSimNode(Node):
         self.diagnostics.tick()
 
     def step(self, torque_nm):
-        self.state = plant_step(self.state, torque_nm, self.h_s, self.substeps, self.plant,
-                                self.bit)
+        self.state = self.plant_step(self.state, float(torque_nm), self.h_s, self.substeps,
+                                     self.plant, self.bit)
 
     def run(self):
         # The controller reads samples only once the converter and the monitor read its

@@ -30,6 +30,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
+from rig_core._jit import direct
 from rig_core.control import (control_config, control_step, new_memory, record_command,
                               skip_sample)
 from rig_core.controller import initial_state, smc_step
@@ -58,8 +59,9 @@ class SmcControllerNode(Node):
         self.switches = switch_samples(self.params.controller.on_intervals_s, self.h_s)
         self.control = control_config(self.params)
         self.memory = new_memory(self.control)
-        control_step(initial_state(), True, 0.0, 0.0, 0.0, 0.0, 0.0, self.control,
-                     new_memory(self.control))  # load the kernel now
+        # the kernel, loaded now, called without numba's dispatch (rig_core._jit.direct)
+        self.control_step = direct(control_step, initial_state(), True, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                   self.control, new_memory(self.control))
         self.command_pub = self.inbox.publisher(WrenchStamped, contract.TORQUE_COMMAND, qos)
         self.state_pub = self.inbox.publisher(JointState, contract.CONTROLLER_STATE, qos)
         self.lockstep = self.settings["time_mode"] == "lockstep"
@@ -210,9 +212,10 @@ class SmcControllerNode(Node):
             self.on = self.scheduled = scheduled
         if self.requested is not None:
             self.on, self.requested = self.requested, None
-        self.smc, output, _, _ = control_step(self.smc, self.on, theta_t, theta_b, omega_t,
-                                              omega_b, previous_motor_torque_nm, self.control,
-                                              self.memory)
+        self.smc, output, _, _ = self.control_step(self.smc, bool(self.on), theta_t, theta_b,
+                                                   omega_t, omega_b,
+                                                   float(previous_motor_torque_nm),
+                                                   self.control, self.memory)
         self.publish(stamp, output, recorded=True)
         if self.control.use_observer and self.estimate_pub.has_readers():
             self.estimate_pub.publish(contract.bit_estimate_msg(stamp, self.memory.estimate))
