@@ -52,7 +52,7 @@ def direct(kernel, *args):
     once per sample (control_step 9 us, 3.6 us direct; plant_step 3.1, 1.7). The very
     same machine code runs; the caller must pass arguments of those same types.
     Without numba: the function itself."""
-    if _numba is None or not hasattr(kernel, "overloads"):
+    if _numba is None or not isinstance(kernel, _numba.core.dispatcher.Dispatcher):
         return kernel
     kernel(*args)
     overload = kernel.overloads.get(tuple(kernel.typeof_pyval(a) for a in args))
