@@ -42,6 +42,7 @@ class RigSimNode(Node):
         self.params, self.settings = parameters.declare(self, PACKAGE)
         qos = contract.rig_qos()
         self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
+        self.lockstep = self.settings["time_mode"] == "lockstep"
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
         self.plant, self.bit = self.params.plant_model(), self.params.bit_model()
@@ -89,7 +90,7 @@ class RigSimNode(Node):
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored (the previous torque holds)")
             return
         stamp = contract.from_stamp(msg.header.stamp)
-        if self.settings["time_mode"] == "lockstep":
+        if self.lockstep:
             if stamp < self.stamp:
                 return  # a repeat of a torque already applied (a restarted converter)
             problem = contract.lockstep_stamp_problem(stamp, self.h_ns, self.last_torque_stamp)
@@ -100,8 +101,9 @@ class RigSimNode(Node):
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored")
             return
         self.torques[stamp] = msg.wrench.torque.z
-        self.newest_torque = max(self.newest_torque, stamp)
-        if self.settings["time_mode"] == "realtime":
+        if stamp > self.newest_torque:
+            self.newest_torque = stamp
+        if not self.lockstep:
             self.arrivals.append((stamp, time.time_ns()))
 
     def publish_sample(self, stamp_ns):
@@ -113,7 +115,7 @@ class RigSimNode(Node):
             self.params.bit.W_b)
         messages = (contract.encoders_msg(stamp_ns, *encoders),
                     contract.wrench_msg(stamp_ns, torque_nm, weight_n) if bit_load else None)
-        if self.settings["time_mode"] == "lockstep":
+        if self.lockstep:
             if self.clock_pub.has_readers():
                 self.clock_pub.publish(Clock(clock=contract.to_stamp(stamp_ns)))
             self.recent.append((stamp_ns, messages))
@@ -123,8 +125,8 @@ class RigSimNode(Node):
         self.samples_run += 1
 
     def check_readers(self):
-        """Lockstep, while waiting: a new reader of our samples (a restarted controller)
-        gets again every sample whose torque has not come yet."""
+        """Lockstep, while waiting (only then: a restarted controller means a wait): a
+        new reader of our samples gets again every sample whose torque has not come yet."""
         if self.new_readers.appeared() and self.recent:
             delay_ns = self.delay_samples * self.h_ns
             again = [(s, m) for s, m in self.recent if s > self.newest_torque - delay_ns] \
@@ -168,35 +170,47 @@ class RigSimNode(Node):
         # torque stamped t + tau means that the command for t has been made.
         lead_ns = (self.settings["max_lead_samples"]
                    - self.delay_samples) * self.h_ns
+        last_ns = (n - 1) * self.h_ns
+        torques, drain, tick = self.torques, self.inbox.drain, self.diagnostics.tick
         for k in range(n):
             self.stamp = stamp = k * self.h_ns
             self.publish_sample(stamp)
-
-            def say(k=k, stamp=stamp):
-                self.get_logger().warning(
-                    f"waiting for {contract.MOTOR_TORQUE} stamped {stamp / 1e9:.6f} s (sample {k}) "
-                    f"for over {self.settings['patience_s']} s: are actuator_node and "
-                    "smc_controller_node running?")
-                self.waiting = True
-                self.diagnostics.publish()
-
-            def ready(stamp=stamp):
-                self.check_readers()
-                return stamp in self.torques and self.newest_torque >= min(
-                    stamp - lead_ns, (n - 1) * self.h_ns)
-            if not self.inbox.spin_until(ready, patience_s=self.settings["patience_s"],
-                                         on_impatience=say):
-                return 0
-            if self.waiting:
-                self.waiting = False
-                self.get_logger().info(f"{contract.MOTOR_TORQUE} stamped {stamp / 1e9:.6f} s "
-                                       "came: running again")
-                self.diagnostics.publish()
-            torque = self.torques.pop(stamp)
+            drain()
+            # (usually the torque is in: the converter runs a delay ahead of the sample)
+            if not (stamp in torques and self.newest_torque >= min(stamp - lead_ns, last_ns)):
+                if not self.wait_for_torque(k, stamp, lead_ns, last_ns):
+                    return 0
+            torque = torques.pop(stamp)
             if k + 1 < n:
                 self.step(torque)
+            tick()
         self.get_logger().info(f"lockstep run done: {n} samples, {self.params.run.duration_s} s")
         return 0
+
+    def wait_for_torque(self, k, stamp, lead_ns, last_ns):
+        """Receive until the torque stamped ``stamp`` (sample k) is in and the lead bound
+        holds, looking for a new reader of our samples meanwhile (check_readers); says
+        so after patience_s. False if the node is stopped first."""
+        def ready():
+            self.check_readers()
+            return stamp in self.torques and self.newest_torque >= min(stamp - lead_ns, last_ns)
+
+        def say():
+            self.get_logger().warning(
+                f"waiting for {contract.MOTOR_TORQUE} stamped {stamp / 1e9:.6f} s (sample {k}) "
+                f"for over {self.settings['patience_s']} s: are actuator_node and "
+                "smc_controller_node running?")
+            self.waiting = True
+            self.diagnostics.publish()
+        if not self.inbox.spin_until(ready, patience_s=self.settings["patience_s"],
+                                     on_impatience=say):
+            return False
+        if self.waiting:
+            self.waiting = False
+            self.get_logger().info(f"{contract.MOTOR_TORQUE} stamped {stamp / 1e9:.6f} s "
+                                   "came: running again")
+            self.diagnostics.publish()
+        return True
 
     def run_realtime(self):
         n = self.params.n_samples
