@@ -25,6 +25,7 @@ stamp t: with a converter delay tau it comes from the command stamped t - tau.
 
 import math
 import struct
+from math import isfinite
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
@@ -178,6 +179,14 @@ def controller_state_msg(stamp_ns, output):
 
 def encoders_problem(msg, limits):
     """What is wrong with a /rig/encoders sample, or None. ``limits``: LimitsParams."""
+    position, velocity = msg.position, msg.velocity
+    if len(position) == 2 and len(velocity) == 2:  # (the usual case, checked first)
+        theta_t, theta_b = position
+        omega_t, omega_b = velocity
+        if (isfinite(theta_t) and isfinite(theta_b) and isfinite(omega_t)
+                and isfinite(omega_b) and abs(omega_t) <= limits.max_speed_rad_s
+                and abs(omega_b) <= limits.max_speed_rad_s):
+            return None
     if len(msg.position) != len(JOINTS) or len(msg.velocity) != len(JOINTS):
         return (f"a malformed sample ({len(msg.position)} positions, {len(msg.velocity)} "
                 f"velocities; {len(JOINTS)} each expected)")

@@ -34,8 +34,9 @@ class SampleQueue:
     def add(self, stamp_ns, sample):
         self.pending.append((stamp_ns, sample))
 
-    def place(self, stamp_ns):
-        index = self.index(stamp_ns)
+    def place(self, stamp_ns, index=None):
+        if index is None:
+            index = self.index(stamp_ns)
         if self.next_index is None or index == self.next_index:
             return IN_SEQUENCE
         if index < self.next_index:
@@ -49,7 +50,8 @@ class SampleQueue:
         if not self.pending:
             return None
         stamp, sample = self.pending[0]
-        place = self.place(stamp)
+        index = self.index(stamp)
+        place = self.place(stamp, index)
         torque = 0.0
         if place == IN_SEQUENCE and self.torques is not None and self.answered > 0:
             torque = self.torques.before(stamp)
@@ -58,5 +60,5 @@ class SampleQueue:
         self.pending.popleft()
         if place == IN_SEQUENCE:
             self.answered += 1
-            self.next_index = self.index(stamp) + 1
+            self.next_index = index + 1
         return stamp, sample, place, torque

@@ -34,7 +34,7 @@ from rig_core._jit import direct
 from rig_core.control import (control_config, control_step, new_memory, record_command,
                               skip_sample)
 from rig_core.controller import initial_state, smc_step
-from rig_core.simulate import controller_on_at, switch_samples
+from rig_core.simulate import controller_on_at, schedule_mask, switch_samples
 from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
@@ -57,8 +57,13 @@ class SmcControllerNode(Node):
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
         self.switches = switch_samples(self.params.controller.on_intervals_s, self.h_s)
+        # controller_on_at of each sample index of the run, as the offline loop has it
+        # (a later index, in realtime: controller_on_at)
+        self.schedule = schedule_mask(self.params.controller.on_intervals_s, self.h_s,
+                                      self.params.n_samples).tolist()
         self.control = control_config(self.params)
         self.memory = new_memory(self.control)
+        self.use_observer = self.control.use_observer
         # the kernel, loaded now, called without numba's dispatch (rig_core._jit.direct)
         self.control_step = direct(control_step, initial_state(), True, 0.0, 0.0, 0.0, 0.0, 0.0,
                                    self.control, new_memory(self.control))
@@ -178,7 +183,7 @@ class SmcControllerNode(Node):
                 self.send(stamp, self.last_output, keep=False)
 
     def say_missed_torque(self, stamp):
-        if self.control.use_observer and self.torques.missed and not self.said_missed:
+        if self.torques is not None and self.torques.missed and not self.said_missed:
             self.said_missed = True
             self.get_logger().warning(
                 f"{contract.MOTOR_TORQUE} stamped {(stamp - self.h_ns) / 1e9:.6f} s is missing "
@@ -207,7 +212,9 @@ class SmcControllerNode(Node):
                 self.get_logger().info(f"{contract.ENCODERS} samples are back: the SMC resumes "
                                        "with fresh integrals")
                 self.diagnostics.publish()
-        scheduled = controller_on_at(self.queue.index(stamp), self.switches)
+        index = self.queue.index(stamp)
+        scheduled = (self.schedule[index] if 0 <= index < len(self.schedule)
+                     else controller_on_at(index, self.switches))
         if scheduled != self.scheduled:
             self.on = self.scheduled = scheduled
         if self.requested is not None:
@@ -217,7 +224,7 @@ class SmcControllerNode(Node):
                                                    float(previous_motor_torque_nm),
                                                    self.control, self.memory)
         self.publish(stamp, output, recorded=True)
-        if self.control.use_observer and self.estimate_pub.has_readers():
+        if self.use_observer and self.estimate_pub.has_readers():
             self.estimate_pub.publish(contract.bit_estimate_msg(stamp, self.memory.estimate))
 
     def publish(self, stamp, output, recorded=False):
@@ -225,7 +232,7 @@ class SmcControllerNode(Node):
         controller's line already)."""
         if not recorded:
             record_command(self.memory, self.control, output.torque_nm)
-        if self.control.use_observer:
+        if self.use_observer:
             self.torques.sent(output.torque_nm)
         self.last_output = output
         self.send(stamp, output)
