@@ -45,7 +45,12 @@ class RigMonitor(Node):
         qos = contract.rig_qos() if lockstep else contract.observer_qos()
         self.h_ns = contract.sample_period_ns(self.params.run.sample_period_s)
         self.n = self.params.n_samples
-        self.samples = np.full((self.n, len(COLUMNS)), np.nan)
+        # what came, per sample index (None: not yet): the encoder columns as a tuple,
+        # the command, the motor torque (lists while the run goes: a numpy write per
+        # message cost more; finish() makes the table)
+        self.encoder_rows = [None] * self.n
+        self.command_column = [None] * self.n
+        self.motor_column = [None] * self.n
         self.first_stamp = 0 if self.settings["time_mode"] == "lockstep" else None
         self.counts = {"encoders": 0, "commands": 0, "motor": 0, "outside": 0, "rejected": 0}
         self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
@@ -77,12 +82,14 @@ class RigMonitor(Node):
             return
         stamp, theta_t, theta_b, omega_t, omega_b = contract.read_encoders(msg)
         k = self.row(stamp)
-        self.started = self.started or time.monotonic()
         self.last = time.monotonic()
+        if self.started is None:
+            self.started = self.last
         if k is not None:
-            self.counts["encoders"] += int(np.isnan(self.samples[k, 0]))
-            self.samples[k, :5] = ((stamp - self.first_stamp) / 1e9, theta_t, theta_b, omega_t,
-                                   omega_b)
+            if self.encoder_rows[k] is None:
+                self.counts["encoders"] += 1
+            self.encoder_rows[k] = ((stamp - self.first_stamp) / 1e9, theta_t, theta_b, omega_t,
+                                    omega_b)
 
     def on_torque(self, msg, column, kind):
         if contract.torque_problem(msg, self.params.limits):
@@ -90,14 +97,28 @@ class RigMonitor(Node):
             return
         k = self.row(contract.from_stamp(msg.header.stamp))
         if k is not None:
-            self.counts[kind] += int(np.isnan(self.samples[k, column]))
-            self.samples[k, column] = msg.wrench.torque.z
+            if column[k] is None:
+                self.counts[kind] += 1
+            column[k] = msg.wrench.torque.z
 
     def on_command(self, msg):
-        self.on_torque(msg, 5, "commands")
+        self.on_torque(msg, self.command_column, "commands")
 
     def on_motor(self, msg):
-        self.on_torque(msg, 6, "motor")
+        self.on_torque(msg, self.motor_column, "motor")
+
+    def table(self):
+        """Every sample index's row of COLUMNS (NaN where nothing came)."""
+        samples = np.full((self.n, len(COLUMNS)), np.nan)
+        for k, (encoders, command, motor) in enumerate(zip(self.encoder_rows, self.command_column,
+                                                           self.motor_column)):
+            if encoders is not None:
+                samples[k, :5] = encoders
+            if command is not None:
+                samples[k, 5] = command
+            if motor is not None:
+                samples[k, 6] = motor
+        return samples
 
     def status(self):
         values = {"samples_expected": self.n, **{f"{k}_received": v for k, v in self.counts.items()},
@@ -145,8 +166,9 @@ class RigMonitor(Node):
         return 0
 
     def finish(self):
-        have = ~np.isnan(self.samples[:, 0])
-        rows = self.samples[have]
+        samples = self.table()
+        have = ~np.isnan(samples[:, 0])
+        rows = samples[have]
         if not len(rows):
             self.get_logger().error("no samples received")
             return
