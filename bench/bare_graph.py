@@ -9,7 +9,9 @@ of the rig's topics (contract.rig_qos), the same readers on every topic
 (run_rig.sh's expected_readers; no node reads /clock, none runs on sim time), the
 same start order and waits for readers, and the environment run_rig.sh sets
 (SYNCHRONOUS publication, the rig's Fast DDS profile, localhost discovery, a domain
-id of its own). A topic without a reader is not published, as in the graph. Per
+id of its own). A topic without a reader is not published, as in the graph, and the
+loop's topics go serialized both ways (rig_ros.contract: encoders_cdr, wrench_cdr,
+and raw subscriptions read with wrench_from_cdr or raw_stamp), as in the graph. Per
 sample k:
 
 - sim: publishes /rig/encoders stamped t_k (and /clock and /rig/bit_load, if they have
@@ -94,11 +96,12 @@ def _role_main(args):
         torques = {}
         newest = [-1]
 
-        def on_motor_torque(msg):
-            stamp = contract.from_stamp(msg.header.stamp)
-            torques[stamp] = msg.wrench.torque.z
-            newest[0] = max(newest[0], stamp)
-        torque_sub = inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, on_motor_torque, qos)
+        def on_motor_torque(data):
+            msg = contract.wrench_from_cdr(data)
+            torques[msg.stamp_ns] = msg.torque_nm
+            newest[0] = max(newest[0], msg.stamp_ns)
+        torque_sub = inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, on_motor_torque, qos,
+                                     raw=True)
         gc.freeze()
         if not (wait_for_all_readers(node, [encoders_pub, bit_load_pub, clock_pub], args.readers)
                 and wait_for_writers(node, torque_sub, 1)):
@@ -112,9 +115,9 @@ def _role_main(args):
             bit_load = bit_load_pub.has_readers()
             if clock_pub.has_readers():
                 clock_pub.publish(Clock(clock=contract.to_stamp(stamp)))
-            encoders_pub.publish(contract.encoders_msg(stamp, 0.0, 0.0, 0.0, 0.0))
+            encoders_pub.publish(contract.encoders_cdr(stamp, 0.0, 0.0, 0.0, 0.0))
             if bit_load:
-                bit_load_pub.publish(contract.wrench_msg(stamp, 0.0, 0.0))
+                bit_load_pub.publish(contract.wrench_cdr(stamp, 0.0, 0.0))
             if not inbox.spin_until(lambda: stamp in torques
                                     and newest[0] >= min(stamp - lead_ns, last_ns)):
                 return 1
@@ -129,16 +132,16 @@ def _role_main(args):
                                  torque_nm=OPEN_LOOP_NM, on=False)
         answered = [0]
 
-        def on_encoders(msg):
-            stamp = contract.from_stamp(msg.header.stamp)
-            command_pub.publish(contract.wrench_msg(stamp, output.torque_nm))
+        def on_encoders(data):
+            stamp = contract.raw_stamp(data)
+            command_pub.publish(contract.wrench_cdr(stamp, output.torque_nm))
             if state_pub.has_readers():
                 state_pub.publish(contract.controller_state_msg(stamp, output))
             answered[0] += 1
         gc.freeze()
         if not wait_for_all_readers(node, [command_pub, state_pub], args.readers):
             return 1
-        inbox.subscribe(JointState, contract.ENCODERS, on_encoders, qos)
+        inbox.subscribe(JointState, contract.ENCODERS, on_encoders, qos, raw=True)
         while inbox.ok() and answered[0] < n:
             inbox.spin_once(WAIT_SLICE_S)
 
@@ -147,17 +150,18 @@ def _role_main(args):
         commands = [0]
         delay_ns = delay * h_ns
 
-        def on_command(msg):
-            stamp = contract.from_stamp(msg.header.stamp)
+        def on_command(data):
+            msg = contract.wrench_from_cdr(data)
+            stamp = msg.stamp_ns
             if commands[0] == 0 and stamp == 0:  # the open-loop hold of the first tau
                 for j in range(delay):
-                    motor_pub.publish(contract.wrench_msg(j * h_ns, OPEN_LOOP_NM))
+                    motor_pub.publish(contract.wrench_cdr(j * h_ns, OPEN_LOOP_NM))
             commands[0] += 1
-            motor_pub.publish(contract.wrench_msg(stamp + delay_ns, msg.wrench.torque.z))
+            motor_pub.publish(contract.wrench_cdr(stamp + delay_ns, msg.torque_nm))
         gc.freeze()
         if not wait_for_all_readers(node, [motor_pub], args.readers):
             return 1
-        inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, on_command, qos)
+        inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, on_command, qos, raw=True)
         while inbox.ok() and commands[0] < n:
             inbox.spin_once(WAIT_SLICE_S)
 
@@ -175,12 +179,12 @@ def _role_main(args):
         def on_command(msg):
             counts["commands"] += 1
 
-        def on_motor(msg):
-            if contract.from_stamp(msg.header.stamp) <= last_ns:
+        def on_motor(data):
+            if contract.raw_stamp(data) <= last_ns:
                 counts["motor"] += 1
-        inbox.subscribe(JointState, contract.ENCODERS, on_encoders, qos)
-        inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, on_command, qos)
-        inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, on_motor, qos)
+        inbox.subscribe(JointState, contract.ENCODERS, on_encoders, qos, raw=True)
+        inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, on_command, qos, raw=True)
+        inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, on_motor, qos, raw=True)
         gc.freeze()
         inbox.poll_until(lambda: min(counts.values()) >= n, POLL_PERIOD_S)
         wall_s = times["last"] - times["first"] if "last" in times else 0.0

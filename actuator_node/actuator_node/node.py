@@ -78,13 +78,14 @@ class ActuatorNode(Node):
                                                self.get_clock().now().nanoseconds)
 
     def apply(self, stamp_ns, command_nm):
-        torque = contract.wrench_msg(stamp_ns, self.saturate(float(command_nm), self.model))
+        torque = contract.wrench_cdr(stamp_ns, self.saturate(float(command_nm), self.model))
         self.motor_pub.publish(torque)
         if self.lockstep:
             self.resender.messages.append(torque)
 
-    def on_command(self, msg):
-        command, stamp = msg.wrench.torque.z, contract.from_stamp(msg.header.stamp)
+    def on_command(self, data):
+        msg = contract.wrench_from_cdr(data)
+        command, stamp = msg.torque_nm, msg.stamp_ns
         problem = self.stamp_problem(stamp)
         if problem:  # (no instant to apply it at)
             self.rejections(contract.TORQUE_COMMAND, problem, "ignored")
@@ -114,7 +115,9 @@ class ActuatorNode(Node):
         if not wait_for_all_readers(self, [self.motor_pub], self.settings["expected_readers"]):
             return 0
         self.resender.start()
-        self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, self.qos)
+        # (the loop's topics go serialized: see contract, "serialized messages")
+        self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, self.qos,
+                             raw=True)
         while self.inbox.ok():
             self.diagnostics.tick()
             if self.lockstep:

@@ -26,10 +26,12 @@ stamp t: with a converter delay tau it comes from the command stamped t - tau.
 import math
 import struct
 from math import isfinite
+from typing import NamedTuple
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 ENCODERS = "/rig/encoders"
@@ -113,7 +115,10 @@ def from_stamp(stamp):
 
 
 def stamp_of(msg):
-    """A stamped topic's message's instant (ns): header.stamp, or a Clock's clock."""
+    """A stamped topic's message's instant (ns): header.stamp, or a Clock's clock (of a
+    serialized message too: raw_stamp)."""
+    if isinstance(msg, bytes):
+        return raw_stamp(msg)
     header = getattr(msg, "header", None)
     return from_stamp(header.stamp if header is not None else msg.clock)
 
@@ -150,10 +155,12 @@ def bit_estimate_msg(stamp_ns, estimate):
 
 
 def read_encoders(msg):
-    """(stamp_ns, theta_t, theta_b, omega_t, omega_b) from /rig/encoders."""
+    """(stamp_ns, theta_t, theta_b, omega_t, omega_b) from /rig/encoders (a message or
+    Encoders)."""
     theta_t, theta_b = msg.position
     omega_t, omega_b = msg.velocity
-    return from_stamp(msg.header.stamp), theta_t, theta_b, omega_t, omega_b
+    stamp = msg.stamp_ns if isinstance(msg, Encoders) else from_stamp(msg.header.stamp)
+    return stamp, theta_t, theta_b, omega_t, omega_b
 
 
 def wrench_msg(stamp_ns, torque_nm, force_n=0.0):
@@ -173,6 +180,79 @@ def controller_state_msg(stamp_ns, output):
     msg.position = [output.surface, output.equivalent_nm, output.switching_nm, output.torque_nm,
                     1.0 if output.on else 0.0]
     return msg
+
+
+# -- serialized messages ------------------------------------------------------------
+# The nodes of the loop send and take /rig/encoders, /rig/torque_command and
+# /rig/motor_torque serialized (CDR bytes, the same on the wire): building a Python
+# message and converting it cost about 15 us a message here, and converting a taken one
+# to Python about 15 us more, where packing or reading the few numbers with struct
+# costs 1-2 us. Our own messages have one layout (frame "rig", the joints of JOINTS):
+# they are written and read at fixed offsets; any other (another frame, other names or
+# lengths, big-endian) is deserialized by rclpy and read from the message object, so
+# that every message means what it says.
+
+# CDR (little-endian, encapsulation header first) of a JointState as encoders_msg makes
+# it: stamp, frame_id, names [top_drive, bit], 2 positions, 2 velocities, no efforts
+# (and the alignment of those no doubles: 100 bytes, as rclpy serializes it).
+_ENCODERS_CDR = struct.Struct("<4siII4sII10s2xI4sIddI4xddI4x")
+_ENCODERS_FIXED = (b"\x00\x01\x00\x00", 4, b"rig\x00", 2, 10, b"top_drive\x00", 4, b"bit\x00", 2)
+# ... and a WrenchStamped as wrench_msg makes it: stamp, frame_id, force, torque.
+_WRENCH_CDR = struct.Struct("<4siII4s6d")
+_WRENCH_FIXED = (b"\x00\x01\x00\x00", 4, b"rig\x00")
+
+
+class Encoders(NamedTuple):
+    """A /rig/encoders sample as read from its CDR: what the nodes use of a JointState."""
+
+    stamp_ns: int
+    position: tuple   # (th_t, th_b) rad, as sent (any length: encoders_problem says)
+    velocity: tuple   # (w_t, w_b) rad/s
+
+
+class Wrench(NamedTuple):
+    """A /rig/torque_command or /rig/motor_torque as read from its CDR."""
+
+    stamp_ns: int
+    torque_nm: float  # wrench.torque.z
+    force_n: float    # wrench.force.z
+
+
+def encoders_cdr(stamp_ns, theta_t, theta_b, omega_t, omega_b):
+    """encoders_msg, serialized."""
+    return _ENCODERS_CDR.pack(_ENCODERS_FIXED[0], stamp_ns // NS_PER_S, stamp_ns % NS_PER_S,
+                              *_ENCODERS_FIXED[1:], float(theta_t), float(theta_b), 2,
+                              float(omega_t), float(omega_b), 0)
+
+
+def wrench_cdr(stamp_ns, torque_nm, force_n=0.0):
+    """wrench_msg, serialized."""
+    return _WRENCH_CDR.pack(*_WRENCH_FIXED[:1], stamp_ns // NS_PER_S, stamp_ns % NS_PER_S,
+                            *_WRENCH_FIXED[1:], 0.0, 0.0, float(force_n), 0.0, 0.0,
+                            float(torque_nm))
+
+
+def encoders_from_cdr(data):
+    """Encoders of a serialized JointState."""
+    if len(data) == _ENCODERS_CDR.size:
+        (head, sec, nanosec, frame_len, frame, names, len_0, name_0, len_1, name_1, positions,
+         theta_t, theta_b, velocities, omega_t, omega_b, efforts) = _ENCODERS_CDR.unpack(data)
+        if ((head, frame_len, frame, names, len_0, name_0, len_1, name_1, positions)
+                == _ENCODERS_FIXED and velocities == 2 and efforts == 0):
+            return Encoders(sec * NS_PER_S + nanosec, (theta_t, theta_b), (omega_t, omega_b))
+    msg = deserialize_message(data, JointState)
+    return Encoders(from_stamp(msg.header.stamp), tuple(msg.position), tuple(msg.velocity))
+
+
+def wrench_from_cdr(data):
+    """Wrench of a serialized WrenchStamped."""
+    if len(data) == _WRENCH_CDR.size:
+        head, sec, nanosec, frame_len, frame, _, _, force_z, _, _, torque_z = \
+            _WRENCH_CDR.unpack(data)
+        if (head, frame_len, frame) == _WRENCH_FIXED:
+            return Wrench(sec * NS_PER_S + nanosec, torque_z, force_z)
+    msg = deserialize_message(data, WrenchStamped)
+    return Wrench(from_stamp(msg.header.stamp), msg.wrench.torque.z, msg.wrench.force.z)
 
 
 # -- bad input --------------------------------------------------------------------
@@ -201,8 +281,14 @@ def encoders_problem(msg, limits):
 
 
 def torque_problem(msg, limits):
-    """What is wrong with a torque (/rig/torque_command, /rig/motor_torque), or None."""
-    torque = msg.wrench.torque.z
+    """What is wrong with a torque (/rig/torque_command, /rig/motor_torque: a message or a
+    Wrench), or None."""
+    return torque_value_problem(msg.torque_nm if isinstance(msg, Wrench) else msg.wrench.torque.z,
+                                limits)
+
+
+def torque_value_problem(torque, limits):
+    """What is wrong with a torque's value (N m), or None."""
     if not math.isfinite(torque):
         return f"a non-finite torque ({torque})"
     if abs(torque) > limits.max_torque_nm:

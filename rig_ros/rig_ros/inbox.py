@@ -2,9 +2,10 @@
 
 Measured here: the executor costs about 250 us per message (3,500-4,000 msg/s),
 taking a message directly about 20 us, and a wait on a wait set about 90 us. So
-the inbox owns every subscription of its node (the data topics and the /clock
-subscription of sim time): it drains them with ``take_message`` on the node's own
-thread and blocks on one reused wait set only when nothing is queued. Services and
+the inbox owns every subscription of its node (the data topics, and the /clock
+subscription of sim time where a node is on it): it drains them with ``take_message``
+(rig_ros.rcl_take for a gated topic) on the node's own thread and blocks on one reused
+wait set only when nothing is queued. Services and
 parameter requests are served by an executor in a background thread, which never
 sees the subscriptions or the publishers' event handlers (their callback group
 refuses the executor).

@@ -56,9 +56,11 @@ class RigMonitor(Node):
         self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
         self.diagnostics = Diagnostics(self, self.inbox, self.status,
                                        self.settings["diagnostics_period_s"])
-        self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, qos)
-        self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, qos)
-        self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, self.on_motor, qos)
+        # (serialized: see contract, "serialized messages")
+        self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, qos, raw=True)
+        self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND, self.on_command, qos,
+                             raw=True)
+        self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, self.on_motor, qos, raw=True)
         self.started = self.last = None
         self.run_nodes = {f"/{n.strip().lstrip('/')}" for n in
                           self.settings["run_nodes"].split(",") if n.strip()}
@@ -76,7 +78,8 @@ class RigMonitor(Node):
 
     # A sample, command or torque that comes again (after a node restart) overwrites
     # its row and is counted once; bad input is left out and counted.
-    def on_encoders(self, msg):
+    def on_encoders(self, data):
+        msg = contract.encoders_from_cdr(data)
         if contract.encoders_problem(msg, self.params.limits):
             self.counts["rejected"] += 1
             return
@@ -91,15 +94,16 @@ class RigMonitor(Node):
             self.encoder_rows[k] = ((stamp - self.first_stamp) / 1e9, theta_t, theta_b, omega_t,
                                     omega_b)
 
-    def on_torque(self, msg, column, kind):
+    def on_torque(self, data, column, kind):
+        msg = contract.wrench_from_cdr(data)
         if contract.torque_problem(msg, self.params.limits):
             self.counts["rejected"] += 1
             return
-        k = self.row(contract.from_stamp(msg.header.stamp))
+        k = self.row(msg.stamp_ns)
         if k is not None:
             if column[k] is None:
                 self.counts[kind] += 1
-            column[k] = msg.wrench.torque.z
+            column[k] = msg.torque_nm
 
     def on_command(self, msg):
         self.on_torque(msg, self.command_column, "commands")

@@ -58,8 +58,9 @@ class RigSimNode(Node):
         self.encoders_pub = self.inbox.publisher(JointState, contract.ENCODERS, qos)
         self.bit_load_pub = self.inbox.publisher(WrenchStamped, contract.BIT_LOAD, qos)
         self.clock_pub = self.inbox.publisher(Clock, contract.CLOCK, qos)
+        # (the loop's topics go serialized: see contract, "serialized messages")
         self.torque_sub = self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE,
-                                               self.on_motor_torque, qos)
+                                               self.on_motor_torque, qos, raw=True)
         self.torques = {}   # stamp (ns) -> applied torque (N m)
         self.newest_torque = -1  # newest stamp (ns) received: the converter's progress
         self.arrivals = []  # realtime: (stamp ns, arrival ns)
@@ -84,12 +85,13 @@ class RigSimNode(Node):
             return "warn", waiting, values
         return ("warn" if self.rejections.total else "ok"), "running", values
 
-    def on_motor_torque(self, msg):
+    def on_motor_torque(self, data):
+        msg = contract.wrench_from_cdr(data)
         problem = contract.torque_problem(msg, self.params.limits)
         if problem:
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored (the previous torque holds)")
             return
-        stamp = contract.from_stamp(msg.header.stamp)
+        stamp = msg.stamp_ns
         if self.lockstep:
             if stamp < self.stamp:
                 return  # a repeat of a torque already applied (a restarted converter)
@@ -100,7 +102,7 @@ class RigSimNode(Node):
         if problem:
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored")
             return
-        self.torques[stamp] = msg.wrench.torque.z
+        self.torques[stamp] = msg.torque_nm
         if stamp > self.newest_torque:
             self.newest_torque = stamp
         if not self.lockstep:
@@ -113,8 +115,8 @@ class RigSimNode(Node):
         *encoders, weight_n, torque_nm = self.instruments.read(
             self.state, self.torque_on_bit(self.state, self.plant, self.bit) if bit_load else 0.0,
             self.params.bit.W_b)
-        messages = (contract.encoders_msg(stamp_ns, *encoders),
-                    contract.wrench_msg(stamp_ns, torque_nm, weight_n) if bit_load else None)
+        messages = (contract.encoders_cdr(stamp_ns, *encoders),
+                    contract.wrench_cdr(stamp_ns, torque_nm, weight_n) if bit_load else None)
         if self.lockstep:
             if self.clock_pub.has_readers():
                 self.clock_pub.publish(Clock(clock=contract.to_stamp(stamp_ns)))

@@ -127,8 +127,9 @@ class SmcControllerNode(Node):
                 "stale_episodes": self.stale_episodes,
                 "rejected_values": dict(self.rejections.counts)}
 
-    def on_encoders(self, msg):
-        stamp = contract.from_stamp(msg.header.stamp)
+    def on_encoders(self, data):
+        msg = contract.encoders_from_cdr(data)
+        stamp = msg.stamp_ns
         if not self.lockstep:  # (lockstep: the queue knows the run's grid)
             problem = contract.realtime_stamp_problem(stamp, self.queue.first_stamp, self.h_ns,
                                                       self.get_clock().now().nanoseconds)
@@ -138,13 +139,14 @@ class SmcControllerNode(Node):
         self.queue.add(stamp, msg)
         self.process_pending()
 
-    def on_motor_torque(self, msg):
+    def on_motor_torque(self, data):
+        msg = contract.wrench_from_cdr(data)
         problem = contract.torque_problem(msg, self.params.limits)
         if problem:
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored (the observer holds the "
                             "previous torque)")
             return
-        stamp = contract.from_stamp(msg.header.stamp)
+        stamp = msg.stamp_ns
         if self.lockstep:
             problem = contract.lockstep_stamp_problem(stamp, self.h_ns, self.last_torque_stamp)
         else:
@@ -153,7 +155,7 @@ class SmcControllerNode(Node):
         if problem:
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored")
             return
-        self.torques.add(stamp, msg.wrench.torque.z)
+        self.torques.add(stamp, msg.torque_nm)
         self.process_pending()
 
     def process_pending(self):
@@ -196,7 +198,7 @@ class SmcControllerNode(Node):
         is no longer kept)."""
         self.repeats += 1
         for command in self.resender.messages:
-            if contract.from_stamp(command.header.stamp) == stamp:
+            if contract.raw_stamp(command) == stamp:
                 self.command_pub.publish(command)
                 return
         self.send(stamp, self.last_output, keep=False)
@@ -240,7 +242,7 @@ class SmcControllerNode(Node):
     def send(self, stamp, output, keep=True):
         """Publish a command and the controller's state (``keep``: among those resent to
         a restarted converter)."""
-        command = contract.wrench_msg(stamp, output.torque_nm)
+        command = contract.wrench_cdr(stamp, output.torque_nm)
         self.command_pub.publish(command)
         if self.state_pub.has_readers():  # (a recorder, a viewer)
             self.state_pub.publish(contract.controller_state_msg(stamp, output))
@@ -275,12 +277,13 @@ class SmcControllerNode(Node):
         if self.control.use_observer:
             publishers.append(self.estimate_pub)
             torque_sub = self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE,
-                                              self.on_motor_torque, self.qos)
+                                              self.on_motor_torque, self.qos, raw=True)
         if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"])
                 and (torque_sub is None or wait_for_writers(self, torque_sub, 1))):
             return 0
         self.resender.start()
-        self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, self.qos)
+        # (the loop's topics go serialized: see contract, "serialized messages")
+        self.inbox.subscribe(JointState, contract.ENCODERS, self.on_encoders, self.qos, raw=True)
         while self.inbox.ok():
             self.inbox.spin_once(self.h_s if not self.lockstep else WAIT_SLICE_S)
             if self.lockstep:
