@@ -135,10 +135,10 @@ class RigMonitor(Node):
         return {"rejected_values": {"any": self.counts["rejected"]} if self.counts["rejected"]
                 else {}, "foreign_nodes": sorted(self.foreign_nodes)}
 
-    def look_at_graph(self):
+    def look_at_graph(self, now=False):
         """Nodes on our ROS domain that are not of this run, and run nodes twice there
-        (another run on the same domain), once a second."""
-        if not self.run_nodes or time.monotonic() < self.next_graph_look_s:
+        (another run on the same domain), once a second (``now``: at once)."""
+        if not self.run_nodes or (time.monotonic() < self.next_graph_look_s and not now):
             return
         self.next_graph_look_s = time.monotonic() + self.settings["graph_check_period_s"]
         names = [f"{ns.rstrip('/')}/{name}" for name, ns in self.get_node_names_and_namespaces()]
@@ -166,6 +166,8 @@ class RigMonitor(Node):
             self.inbox.spin_until(self.complete)
         while self.inbox.drain():  # what came before the stop
             pass
+        # a last look (a lockstep run may last about a second: two looks, else)
+        self.look_at_graph(now=True)
         self.finish()
         return 0
 
