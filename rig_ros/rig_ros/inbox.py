@@ -28,6 +28,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rig_core.integrity import stamp_runs
 
 from . import contract
+from .contract import raw_stamp
 from .rcl_take import Taker
 from .writer_gate import ACCEPT, WriterGate
 
@@ -90,7 +91,7 @@ class _Publisher:
     def publish(self, msg):
         self.published += 1
         if self.stamps is not None:
-            self.stamps.add(contract.stamp_of(msg))
+            self.stamps.add(raw_stamp(msg) if type(msg) is bytes else contract.stamp_of(msg))
         try:
             self._publisher.publish(msg)
             return

@@ -50,7 +50,9 @@ class SampleQueue:
         if not self.pending:
             return None
         stamp, sample = self.pending[0]
-        index = self.index(stamp)
+        if self.first_stamp is None:
+            self.first_stamp = stamp
+        index = round((stamp - self.first_stamp) / self.h_ns)  # (self.index, inline)
         place = self.place(stamp, index)
         torque = 0.0
         if place == IN_SEQUENCE and self.torques is not None and self.answered > 0:

@@ -64,6 +64,7 @@ class SmcControllerNode(Node):
         self.control = control_config(self.params)
         self.memory = new_memory(self.control)
         self.use_observer = self.control.use_observer
+        self.limits = self.params.limits
         # the kernel, loaded now, called without numba's dispatch (rig_core._jit.direct)
         self.control_step = direct(control_step, initial_state(), True, 0.0, 0.0, 0.0, 0.0, 0.0,
                                    self.control, new_memory(self.control))
@@ -165,8 +166,9 @@ class SmcControllerNode(Node):
         sample is answered and changes nothing."""
         while (item := self.queue.next()) is not None:
             stamp, msg, place, torque = item
-            self.say_missed_torque(stamp)
-            problem = contract.encoders_problem(msg, self.params.limits)
+            if self.torques is not None:
+                self.say_missed_torque(stamp)
+            problem = contract.encoders_problem(msg, self.limits)
             if place == REPEAT and not problem:
                 self.answer_repeat(stamp)
                 continue
@@ -204,7 +206,10 @@ class SmcControllerNode(Node):
         self.send(stamp, self.last_output, keep=False)
 
     def process(self, msg, previous_motor_torque_nm):
-        stamp, theta_t, theta_b, omega_t, omega_b = contract.read_encoders(msg)
+        """A valid sample of the sequence (Encoders): its command."""
+        stamp = msg.stamp_ns
+        theta_t, theta_b = msg.position
+        omega_t, omega_b = msg.velocity
         if not self.lockstep:
             self.last_sample_s = time.monotonic()
             self.stale_stamp = stamp
