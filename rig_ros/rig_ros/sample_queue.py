@@ -34,6 +34,22 @@ class SampleQueue:
     def add(self, stamp_ns, sample):
         self.pending.append((stamp_ns, sample))
 
+    def answer_now(self, stamp_ns):
+        """True if the sample stamped ``stamp_ns`` is the next of the sequence and goes
+        out at once (none pending, no motor torque to wait for: without the observer):
+        it is then handed out as by add() and next(), in sequence with torque 0. The
+        controller's usual case, without the queue; else add() it."""
+        if self.pending or self.torques is not None:
+            return False
+        if self.first_stamp is None:
+            self.first_stamp = stamp_ns
+        index = round((stamp_ns - self.first_stamp) / self.h_ns)
+        if self.next_index is not None and index != self.next_index:
+            return False
+        self.answered += 1
+        self.next_index = index + 1
+        return True
+
     def place(self, stamp_ns, index=None):
         if index is None:
             index = self.index(stamp_ns)

@@ -137,6 +137,9 @@ class SmcControllerNode(Node):
             if problem:
                 self.rejections(contract.ENCODERS, problem, "ignored")
                 return
+        if self.queue.answer_now(stamp):  # (the usual case)
+            self.answer(stamp, msg, IN_SEQUENCE, 0.0)
+            return
         self.queue.add(stamp, msg)
         self.process_pending()
 
@@ -165,26 +168,30 @@ class SmcControllerNode(Node):
         the command made for it again; a stray one is rejected. Off the sequence, a
         sample is answered and changes nothing."""
         while (item := self.queue.next()) is not None:
-            stamp, msg, place, torque = item
-            if self.torques is not None:
-                self.say_missed_torque(stamp)
-            problem = contract.encoders_problem(msg, self.limits)
-            if place == REPEAT and not problem:
-                self.answer_repeat(stamp)
-                continue
-            if place == AHEAD and not problem:
-                problem = (f"a sample stamped {stamp / 1e9:.6f} s, ahead of the one expected "
-                           f"next ({self.queue.next_index * self.h_s:.6f} s)")
-            if not problem:
-                self.samples += 1
-                self.process(msg, torque)
-                continue
-            self.rejections(contract.ENCODERS, problem, "answered with the last valid command")
-            if place == IN_SEQUENCE:
-                skip_sample(self.memory, self.control, torque, self.last_output.torque_nm)
-                self.publish(stamp, self.last_output, recorded=True)
-            else:
-                self.send(stamp, self.last_output, keep=False)
+            self.answer(*item)
+
+    def answer(self, stamp, msg, place, torque):
+        """Answer a sample the queue handed out (at ``place``; ``torque``: the motor torque
+        of the period before it)."""
+        if self.torques is not None:
+            self.say_missed_torque(stamp)
+        problem = contract.encoders_problem(msg, self.limits)
+        if place == REPEAT and not problem:
+            self.answer_repeat(stamp)
+            return
+        if place == AHEAD and not problem:
+            problem = (f"a sample stamped {stamp / 1e9:.6f} s, ahead of the one expected "
+                       f"next ({self.queue.next_index * self.h_s:.6f} s)")
+        if not problem:
+            self.samples += 1
+            self.process(msg, torque)
+            return
+        self.rejections(contract.ENCODERS, problem, "answered with the last valid command")
+        if place == IN_SEQUENCE:
+            skip_sample(self.memory, self.control, torque, self.last_output.torque_nm)
+            self.publish(stamp, self.last_output, recorded=True)
+        else:
+            self.send(stamp, self.last_output, keep=False)
 
     def say_missed_torque(self, stamp):
         if self.torques is not None and self.torques.missed and not self.said_missed:
@@ -230,7 +237,10 @@ class SmcControllerNode(Node):
                                                    omega_t, omega_b,
                                                    float(previous_motor_torque_nm),
                                                    self.control, self.memory)
-        self.publish(stamp, output, recorded=True)
+        if self.use_observer:  # (self.publish(stamp, output, recorded=True), inline)
+            self.torques.sent(output.torque_nm)
+        self.last_output = output
+        self.send(stamp, output)
         if self.use_observer and self.estimate_pub.has_readers():
             self.estimate_pub.publish(contract.bit_estimate_msg(stamp, self.memory.estimate))
 

@@ -54,3 +54,18 @@ def test_with_the_observer_a_sample_waits_for_the_torque_of_the_period_before():
     assert handed_out(queue) == [(0, IN_SEQUENCE, 0.0)]  # the first needs no torque
     torques.add(0, 39.57)
     assert handed_out(queue) == [(1, IN_SEQUENCE, 39.57), (0, REPEAT, 0.0)]
+
+
+def test_answer_now_is_add_and_next_for_a_sample_of_the_sequence_with_nothing_pending():
+    queue = SampleQueue(H_NS, lockstep=True)
+    assert queue.answer_now(0) and queue.answer_now(H_NS)
+    assert not queue.answer_now(3 * H_NS)  # ahead: through the queue, as before
+    queue.add(3 * H_NS, "sample 3")
+    assert not queue.answer_now(2 * H_NS)  # one is pending: after it, in order
+    queue.add(2 * H_NS, "sample 2")
+    assert handed_out(queue) == [(3, AHEAD, 0.0), (2, IN_SEQUENCE, 0.0)]
+    assert not queue.answer_now(H_NS)  # a repeat
+    assert queue.answer_now(3 * H_NS) and queue.next_index == 4 and queue.answered == 4
+    with_observer = SampleQueue(H_NS, lockstep=True,
+                                torques=TorqueLog(H_NS, True, CONVERTER, 2, 39.57))
+    assert not with_observer.answer_now(0)  # it may wait for a torque: always the queue
