@@ -193,9 +193,10 @@ def controller_state_msg(stamp_ns, output):
 # that every message means what it says.
 
 # CDR (little-endian, encapsulation header first) of a JointState as encoders_msg makes
-# it: stamp, frame_id, names [top_drive, bit], 2 positions, 2 velocities, no efforts
-# (and the alignment of those no doubles: 100 bytes, as rclpy serializes it).
-_ENCODERS_CDR = struct.Struct("<4siII4sII10s2xI4sIddI4xddI4x")
+# it: stamp, frame_id, names [top_drive, bit], 2 positions, 2 velocities, no efforts:
+# 96 bytes, as a publisher of the message object sends it (rclpy's serialize_message
+# adds the alignment of the no efforts, 4 bytes that rosbags refuses).
+_ENCODERS_CDR = struct.Struct("<4siII4sII10s2xI4sIddI4xddI")
 _ENCODERS_FIXED = (b"\x00\x01\x00\x00", 4, b"rig\x00", 2, 10, b"top_drive\x00", 4, b"bit\x00", 2)
 # ... and a WrenchStamped as wrench_msg makes it: stamp, frame_id, force, torque.
 _WRENCH_CDR = struct.Struct("<4siII4s6d")

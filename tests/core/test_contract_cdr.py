@@ -1,8 +1,10 @@
 """rig_ros.contract's serialized messages: the bytes the nodes pack are the messages
-rclpy makes (padding aside), and what they read of any message is what rclpy reads."""
+rclpy sends (padding aside), and what they read of any message is what rclpy reads."""
 
 import math
 import random
+
+from rosbags.typesys import Stores, get_typestore
 
 from geometry_msgs.msg import WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
@@ -11,14 +13,19 @@ from sensor_msgs.msg import JointState
 from rig_ros import contract
 
 # bytes of a serialized encoders_msg that are alignment padding (left as they come)
-ENCODERS_PADDING = [*range(38, 40), *range(72, 76), *range(96, 100)]
+ENCODERS_PADDING = [*range(38, 40), *range(72, 76)]
 
 
 def without_padding(data):
-    data = bytearray(data)
+    """A serialized encoders_msg as a publisher sends it: padding zeroed, and without the
+    4 bytes serialize_message adds after it (the alignment of no efforts)."""
+    data = bytearray(data[:96])
     for i in ENCODERS_PADDING:
         data[i] = 0
     return bytes(data)
+
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
 def values(rng):
@@ -34,11 +41,15 @@ def test_packed_messages_are_rclpy_s_and_read_back_exactly():
         data = contract.encoders_cdr(stamp, *v)
         assert data == without_padding(serialize_message(contract.encoders_msg(stamp, *v)))
         assert deserialize_message(data, JointState) == contract.encoders_msg(stamp, *v)
+        assert list(TYPESTORE.deserialize_cdr(data, "sensor_msgs/msg/JointState").position) \
+            == v[:2]  # (rosbags reads the bags: it wants the exact size)
         assert contract.encoders_from_cdr(data) == (stamp, tuple(v[:2]), tuple(v[2:]))
         assert contract.encoders_from_cdr(serialize_message(contract.encoders_msg(stamp, *v))) \
             == (stamp, tuple(v[:2]), tuple(v[2:]))
         data = contract.wrench_cdr(stamp, v[0], v[1])
         assert data == serialize_message(contract.wrench_msg(stamp, v[0], v[1]))
+        assert TYPESTORE.deserialize_cdr(data, "geometry_msgs/msg/WrenchStamped").wrench \
+            .torque.z == v[0] or math.isnan(v[0])
         assert contract.wrench_from_cdr(data) == (stamp, v[0], v[1])
         assert contract.stamp_of(data) == contract.raw_stamp(data) == stamp
 
