@@ -256,7 +256,9 @@ observer=0
 grep -q "controller.bit_speed_source: observer" "$run_dir/params.yaml" && observer=1
 # Readers each topic must have before its publisher starts: its consumer in the loop,
 # rig_monitor, the recorder. No node of the loop reads /clock (none runs on sim time:
-# they compute from stamps); the recorder does, with --bag in lockstep.
+# they compute from stamps); the recorder does, with --bag in lockstep, twice: its sim
+# time (rclpy's best-effort reader) and what it records (waiting for the first alone,
+# the simulator lost the first samples' /clock to the second).
 observers=1
 if [ -n "$bag" ]; then
   observers=2
@@ -286,7 +288,7 @@ fi
 in_loop=1; [ "$plant" = daq ] && in_loop=0
 readers="/rig/encoders=$((1 + observers)),/rig/torque_command=$((1 + observers))"
 readers+=",/rig/motor_torque=$((in_loop + observer + observers)),/rig/bit_load=$((observers - 1))"
-readers+=",/rig/controller_state=$((observers - 1)),/clock=$((observers - 1))"
+readers+=",/rig/controller_state=$((observers - 1)),/clock=$((2 * (observers - 1)))"
 readers+=",/rig/bit_estimate=$((observers - 1))"
 # Who may write each topic: a message from any other writer is rejected and counted.
 converter_node=actuator_node; [ "$plant" = daq ] && converter_node=daq_bridge_node
