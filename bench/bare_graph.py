@@ -97,9 +97,9 @@ def _role_main(args):
         newest = [-1]
 
         def on_motor_torque(data):
-            msg = contract.wrench_from_cdr(data)
-            torques[msg.stamp_ns] = msg.torque_nm
-            newest[0] = max(newest[0], msg.stamp_ns)
+            stamp, torque, _ = contract.wrench_from_cdr(data)
+            torques[stamp] = torque
+            newest[0] = max(newest[0], stamp)
         torque_sub = inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, on_motor_torque, qos,
                                      raw=True)
         gc.freeze()
@@ -151,13 +151,12 @@ def _role_main(args):
         delay_ns = delay * h_ns
 
         def on_command(data):
-            msg = contract.wrench_from_cdr(data)
-            stamp = msg.stamp_ns
+            stamp, torque, _ = contract.wrench_from_cdr(data)
             if commands[0] == 0 and stamp == 0:  # the open-loop hold of the first tau
                 for j in range(delay):
                     motor_pub.publish(contract.wrench_cdr(j * h_ns, OPEN_LOOP_NM))
             commands[0] += 1
-            motor_pub.publish(contract.wrench_cdr(stamp + delay_ns, msg.torque_nm))
+            motor_pub.publish(contract.wrench_cdr(stamp + delay_ns, torque))
         gc.freeze()
         if not wait_for_all_readers(node, [motor_pub], args.readers):
             return 1

@@ -84,15 +84,14 @@ class ActuatorNode(Node):
             self.resender.messages.append(torque)
 
     def on_command(self, data):
-        msg = contract.wrench_from_cdr(data)
-        command, stamp = msg.torque_nm, msg.stamp_ns
+        stamp, command, _ = contract.wrench_from_cdr(data)
         problem = self.stamp_problem(stamp)
         if problem:  # (no instant to apply it at)
             self.rejections(contract.TORQUE_COMMAND, problem, "ignored")
             return
         if self.first_command_stamp is None:
             self.first_command_stamp = stamp
-        problem = contract.torque_problem(msg, self.params.limits)
+        problem = contract.torque_value_problem(command, self.params.limits)
         if problem:
             self.rejections(contract.TORQUE_COMMAND, problem,
                             f"holding the last valid command, {self.last_command} N m")

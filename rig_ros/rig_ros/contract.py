@@ -26,7 +26,6 @@ stamp t: with a converter delay tau it comes from the command stamped t - tau.
 import math
 import struct
 from math import isfinite
-from typing import NamedTuple
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
@@ -155,12 +154,10 @@ def bit_estimate_msg(stamp_ns, estimate):
 
 
 def read_encoders(msg):
-    """(stamp_ns, theta_t, theta_b, omega_t, omega_b) from /rig/encoders (a message or
-    Encoders)."""
+    """(stamp_ns, theta_t, theta_b, omega_t, omega_b) from /rig/encoders."""
     theta_t, theta_b = msg.position
     omega_t, omega_b = msg.velocity
-    stamp = msg.stamp_ns if isinstance(msg, Encoders) else from_stamp(msg.header.stamp)
-    return stamp, theta_t, theta_b, omega_t, omega_b
+    return from_stamp(msg.header.stamp), theta_t, theta_b, omega_t, omega_b
 
 
 def wrench_msg(stamp_ns, torque_nm, force_n=0.0):
@@ -203,22 +200,6 @@ _WRENCH_CDR = struct.Struct("<4siII4s6d")
 _WRENCH_FIXED = (b"\x00\x01\x00\x00", 4, b"rig\x00")
 
 
-class Encoders(NamedTuple):
-    """A /rig/encoders sample as read from its CDR: what the nodes use of a JointState."""
-
-    stamp_ns: int
-    position: tuple   # (th_t, th_b) rad, as sent (any length: encoders_problem says)
-    velocity: tuple   # (w_t, w_b) rad/s
-
-
-class Wrench(NamedTuple):
-    """A /rig/torque_command or /rig/motor_torque as read from its CDR."""
-
-    stamp_ns: int
-    torque_nm: float  # wrench.torque.z
-    force_n: float    # wrench.force.z
-
-
 def encoders_cdr(stamp_ns, theta_t, theta_b, omega_t, omega_b):
     """encoders_msg, serialized."""
     return _ENCODERS_CDR.pack(_ENCODERS_FIXED[0], stamp_ns // NS_PER_S, stamp_ns % NS_PER_S,
@@ -234,33 +215,41 @@ def wrench_cdr(stamp_ns, torque_nm, force_n=0.0):
 
 
 def encoders_from_cdr(data):
-    """Encoders of a serialized JointState."""
+    """(stamp_ns, position, velocity) of a serialized JointState: what the nodes use of
+    a /rig/encoders sample; position (th_t, th_b) rad and velocity (w_t, w_b) rad/s as
+    sent (of any length: sample_problem says). Plain tuples: a NamedTuple cost 3x more
+    to make, once per message."""
     if len(data) == _ENCODERS_CDR.size:
         (head, sec, nanosec, frame_len, frame, names, len_0, name_0, len_1, name_1, positions,
          theta_t, theta_b, velocities, omega_t, omega_b, efforts) = _ENCODERS_CDR.unpack(data)
         if ((head, frame_len, frame, names, len_0, name_0, len_1, name_1, positions)
                 == _ENCODERS_FIXED and velocities == 2 and efforts == 0):
-            return Encoders(sec * NS_PER_S + nanosec, (theta_t, theta_b), (omega_t, omega_b))
+            return sec * NS_PER_S + nanosec, (theta_t, theta_b), (omega_t, omega_b)
     msg = deserialize_message(data, JointState)
-    return Encoders(from_stamp(msg.header.stamp), tuple(msg.position), tuple(msg.velocity))
+    return from_stamp(msg.header.stamp), tuple(msg.position), tuple(msg.velocity)
 
 
 def wrench_from_cdr(data):
-    """Wrench of a serialized WrenchStamped."""
+    """(stamp_ns, torque_nm, force_n) of a serialized WrenchStamped: wrench.torque.z and
+    wrench.force.z."""
     if len(data) == _WRENCH_CDR.size:
         head, sec, nanosec, frame_len, frame, _, _, force_z, _, _, torque_z = \
             _WRENCH_CDR.unpack(data)
         if (head, frame_len, frame) == _WRENCH_FIXED:
-            return Wrench(sec * NS_PER_S + nanosec, torque_z, force_z)
+            return sec * NS_PER_S + nanosec, torque_z, force_z
     msg = deserialize_message(data, WrenchStamped)
-    return Wrench(from_stamp(msg.header.stamp), msg.wrench.torque.z, msg.wrench.force.z)
+    return from_stamp(msg.header.stamp), msg.wrench.torque.z, msg.wrench.force.z
 
 
 # -- bad input --------------------------------------------------------------------
 
 def encoders_problem(msg, limits):
     """What is wrong with a /rig/encoders sample, or None. ``limits``: LimitsParams."""
-    position, velocity = msg.position, msg.velocity
+    return sample_problem(msg.position, msg.velocity, limits)
+
+
+def sample_problem(position, velocity, limits):
+    """encoders_problem of a sample's positions and velocities (encoders_from_cdr)."""
     if len(position) == 2 and len(velocity) == 2:  # (the usual case, checked first)
         theta_t, theta_b = position
         omega_t, omega_b = velocity
@@ -268,13 +257,13 @@ def encoders_problem(msg, limits):
                 and isfinite(omega_b) and abs(omega_t) <= limits.max_speed_rad_s
                 and abs(omega_b) <= limits.max_speed_rad_s):
             return None
-    if len(msg.position) != len(JOINTS) or len(msg.velocity) != len(JOINTS):
-        return (f"a malformed sample ({len(msg.position)} positions, {len(msg.velocity)} "
+    if len(position) != len(JOINTS) or len(velocity) != len(JOINTS):
+        return (f"a malformed sample ({len(position)} positions, {len(velocity)} "
                 f"velocities; {len(JOINTS)} each expected)")
-    values = [*msg.position, *msg.velocity]
+    values = [*position, *velocity]
     if not all(math.isfinite(v) for v in values):
         return f"a non-finite sample ({values})"
-    fastest = max(abs(v) for v in msg.velocity)
+    fastest = max(abs(v) for v in velocity)
     if fastest > limits.max_speed_rad_s:
         return (f"a sample at {fastest:g} rad/s, beyond limits.max_speed_rad_s = "
                 f"{limits.max_speed_rad_s:g} rad/s")
@@ -282,10 +271,8 @@ def encoders_problem(msg, limits):
 
 
 def torque_problem(msg, limits):
-    """What is wrong with a torque (/rig/torque_command, /rig/motor_torque: a message or a
-    Wrench), or None."""
-    return torque_value_problem(msg.torque_nm if isinstance(msg, Wrench) else msg.wrench.torque.z,
-                                limits)
+    """What is wrong with a torque (/rig/torque_command, /rig/motor_torque), or None."""
+    return torque_value_problem(msg.wrench.torque.z, limits)
 
 
 def torque_value_problem(torque, limits):

@@ -44,6 +44,7 @@ class RigMonitor(Node):
         lockstep = self.settings["time_mode"] == "lockstep"
         qos = contract.rig_qos() if lockstep else contract.observer_qos()
         self.h_ns = contract.sample_period_ns(self.params.run.sample_period_s)
+        self.limits = self.params.limits
         self.n = self.params.n_samples
         # what came, per sample index (None: not yet): the encoder columns as a tuple,
         # the command, the motor torque (lists while the run goes: a numpy write per
@@ -79,11 +80,11 @@ class RigMonitor(Node):
     # A sample, command or torque that comes again (after a node restart) overwrites
     # its row and is counted once; bad input is left out and counted.
     def on_encoders(self, data):
-        msg = contract.encoders_from_cdr(data)
-        if contract.encoders_problem(msg, self.params.limits):
+        stamp, position, velocity = contract.encoders_from_cdr(data)
+        if contract.sample_problem(position, velocity, self.limits):
             self.counts["rejected"] += 1
             return
-        stamp, theta_t, theta_b, omega_t, omega_b = contract.read_encoders(msg)
+        (theta_t, theta_b), (omega_t, omega_b) = position, velocity
         k = self.row(stamp)
         self.last = time.monotonic()
         if self.started is None:
@@ -95,15 +96,15 @@ class RigMonitor(Node):
                                     omega_b)
 
     def on_torque(self, data, column, kind):
-        msg = contract.wrench_from_cdr(data)
-        if contract.torque_problem(msg, self.params.limits):
+        stamp, torque, _ = contract.wrench_from_cdr(data)
+        if contract.torque_value_problem(torque, self.limits):
             self.counts["rejected"] += 1
             return
-        k = self.row(msg.stamp_ns)
+        k = self.row(stamp)
         if k is not None:
             if column[k] is None:
                 self.counts[kind] += 1
-            column[k] = msg.torque_nm
+            column[k] = torque
 
     def on_command(self, msg):
         self.on_torque(msg, self.command_column, "commands")

@@ -86,12 +86,11 @@ class RigSimNode(Node):
         return ("warn" if self.rejections.total else "ok"), "running", values
 
     def on_motor_torque(self, data):
-        msg = contract.wrench_from_cdr(data)
-        problem = contract.torque_problem(msg, self.params.limits)
+        stamp, torque, _ = contract.wrench_from_cdr(data)
+        problem = contract.torque_value_problem(torque, self.params.limits)
         if problem:
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored (the previous torque holds)")
             return
-        stamp = msg.stamp_ns
         if self.lockstep:
             if stamp < self.stamp:
                 return  # a repeat of a torque already applied (a restarted converter)
@@ -102,7 +101,7 @@ class RigSimNode(Node):
         if problem:
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored")
             return
-        self.torques[stamp] = msg.torque_nm
+        self.torques[stamp] = torque
         if stamp > self.newest_torque:
             self.newest_torque = stamp
         if not self.lockstep:
@@ -185,7 +184,8 @@ class RigSimNode(Node):
             torque = torques.pop(stamp)
             if k + 1 < n:
                 self.step(torque)
-            tick()
+            if not k & 15:  # (/diagnostics once a second: a look every 16 samples does)
+                tick()
         self.get_logger().info(f"lockstep run done: {n} samples, {self.params.run.duration_s} s")
         return 0
 

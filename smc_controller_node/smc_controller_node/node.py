@@ -129,8 +129,8 @@ class SmcControllerNode(Node):
                 "rejected_values": dict(self.rejections.counts)}
 
     def on_encoders(self, data):
-        msg = contract.encoders_from_cdr(data)
-        stamp = msg.stamp_ns
+        msg = contract.encoders_from_cdr(data)  # (stamp, positions, velocities)
+        stamp = msg[0]
         if not self.lockstep:  # (lockstep: the queue knows the run's grid)
             problem = contract.realtime_stamp_problem(stamp, self.queue.first_stamp, self.h_ns,
                                                       self.get_clock().now().nanoseconds)
@@ -144,13 +144,12 @@ class SmcControllerNode(Node):
         self.process_pending()
 
     def on_motor_torque(self, data):
-        msg = contract.wrench_from_cdr(data)
-        problem = contract.torque_problem(msg, self.params.limits)
+        stamp, torque, _ = contract.wrench_from_cdr(data)
+        problem = contract.torque_value_problem(torque, self.params.limits)
         if problem:
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored (the observer holds the "
                             "previous torque)")
             return
-        stamp = msg.stamp_ns
         if self.lockstep:
             problem = contract.lockstep_stamp_problem(stamp, self.h_ns, self.last_torque_stamp)
         else:
@@ -159,7 +158,7 @@ class SmcControllerNode(Node):
         if problem:
             self.rejections(contract.MOTOR_TORQUE, problem, "ignored")
             return
-        self.torques.add(stamp, msg.torque_nm)
+        self.torques.add(stamp, torque)
         self.process_pending()
 
     def process_pending(self):
@@ -175,7 +174,7 @@ class SmcControllerNode(Node):
         of the period before it)."""
         if self.torques is not None:
             self.say_missed_torque(stamp)
-        problem = contract.encoders_problem(msg, self.limits)
+        problem = contract.sample_problem(msg[1], msg[2], self.limits)
         if place == REPEAT and not problem:
             self.answer_repeat(stamp)
             return
@@ -213,10 +212,8 @@ class SmcControllerNode(Node):
         self.send(stamp, self.last_output, keep=False)
 
     def process(self, msg, previous_motor_torque_nm):
-        """A valid sample of the sequence (Encoders): its command."""
-        stamp = msg.stamp_ns
-        theta_t, theta_b = msg.position
-        omega_t, omega_b = msg.velocity
+        """A valid sample of the sequence (encoders_from_cdr): its command."""
+        stamp, (theta_t, theta_b), (omega_t, omega_b) = msg
         if not self.lockstep:
             self.last_sample_s = time.monotonic()
             self.stale_stamp = stamp

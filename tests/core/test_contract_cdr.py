@@ -55,12 +55,13 @@ def test_packed_messages_are_rclpy_s_and_read_back_exactly():
 
 
 def test_a_nan_is_read_as_nan_and_rejected():
-    sample = contract.encoders_from_cdr(contract.encoders_cdr(10, 0.0, 0.0, math.nan, 0.0))
-    assert math.isnan(sample.velocity[0])
+    _, position, velocity = contract.encoders_from_cdr(
+        contract.encoders_cdr(10, 0.0, 0.0, math.nan, 0.0))
+    assert math.isnan(velocity[0])
     limits = type("Limits", (), {"max_speed_rad_s": 100.0, "max_torque_nm": 1e3})()
-    assert contract.encoders_problem(sample, limits).startswith("a non-finite sample")
-    torque = contract.wrench_from_cdr(contract.wrench_cdr(10, math.nan))
-    assert contract.torque_problem(torque, limits).startswith("a non-finite torque")
+    assert contract.sample_problem(position, velocity, limits).startswith("a non-finite sample")
+    _, torque, _ = contract.wrench_from_cdr(contract.wrench_cdr(10, math.nan))
+    assert contract.torque_value_problem(torque, limits).startswith("a non-finite torque")
 
 
 def test_messages_of_another_layout_are_read_through_rclpy():
@@ -70,7 +71,8 @@ def test_messages_of_another_layout_are_read_through_rclpy():
     sample = contract.encoders_from_cdr(serialize_message(msg))
     assert sample == (5 * 10**9 + 7, (1.0,), (2.0, 3.0))
     limits = type("Limits", (), {"max_speed_rad_s": 100.0})()
-    assert contract.encoders_problem(sample, limits).startswith("a malformed sample")
+    assert contract.sample_problem(*sample[1:], limits).startswith("a malformed sample")
+    assert contract.encoders_problem(msg, limits) == contract.sample_problem(*sample[1:], limits)
     wrench = WrenchStamped()
     wrench.header.stamp = contract.to_stamp(3)
     wrench.wrench.torque.z, wrench.wrench.force.z = 12.5, -1.0
