@@ -33,6 +33,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
+from rig_core import plausibility
+
 ENCODERS = "/rig/encoders"
 BIT_LOAD = "/rig/bit_load"
 TORQUE_COMMAND = "/rig/torque_command"
@@ -263,11 +265,9 @@ def sample_problem(position, velocity, limits):
     values = [*position, *velocity]
     if not all(math.isfinite(v) for v in values):
         return f"a non-finite sample ({values})"
-    fastest = max(abs(v) for v in velocity)
-    if fastest > limits.max_speed_rad_s:
-        return (f"a sample at {fastest:g} rad/s, beyond limits.max_speed_rad_s = "
-                f"{limits.max_speed_rad_s:g} rad/s")
-    return None
+    fastest = max(velocity, key=abs)
+    problem = plausibility.speed_problem(fastest, limits)
+    return None if problem is None else f"a sample with {problem}"
 
 
 def torque_problem(msg, limits):
@@ -276,12 +276,8 @@ def torque_problem(msg, limits):
 
 
 def torque_value_problem(torque, limits):
-    """What is wrong with a torque's value (N m), or None."""
-    if not math.isfinite(torque):
-        return f"a non-finite torque ({torque})"
-    if abs(torque) > limits.max_torque_nm:
-        return f"a torque of {torque:g} N m, beyond limits.max_torque_nm = {limits.max_torque_nm:g} N m"
-    return None
+    """What is wrong with a torque's value (N m), or None (rig_core.plausibility's rule)."""
+    return plausibility.torque_problem(torque, limits)
 
 
 def last_torque_stamp_ns(params, sample_period_ns):
