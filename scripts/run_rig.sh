@@ -273,7 +273,7 @@ if [ -n "$bag" ]; then
   # realtime: an observer (see above); lockstep: lossless, it may only slow the run
   [ "$mode" = realtime ] && record_args+=(--best-effort)
   # lockstep: log times are sim time, so that a replay runs at the rig's own pace
-  [ "$mode" = lockstep ] && { topics+=(/clock); record_args+=(--use-sim-time); }
+  [ "$mode" = lockstep ] && { topics+=(/clock); record_args+=(--use-sim-time --log-time stamp); }
   record_args+=(--topics "${topics[@]}")
   [ $interrupted = 0 ] || exit 130
   recorder_prefix=()

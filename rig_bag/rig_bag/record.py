@@ -4,7 +4,10 @@ Raw (CDR) subscriptions, written as received: nothing is decoded or re-encoded.
 Topics are found by discovery (polled) and subscribed with rosbag2's QoS rule.
 log_time is the receive time (ROS time: /clock with --use-sim-time, and then
 nothing is written before the first /clock), publish_time the header stamp of
-messages that have one. SIGINT or SIGTERM closes the bag completely.
+messages that have one. With --log-time stamp (run_rig.sh, lockstep) log_time is the
+rig's sim-time stamp instead, and messages are written in its order (see
+stamp_order): a player then replays the topics in step. SIGINT or SIGTERM closes the
+bag completely.
 
 --best-effort subscribes best-effort (run_rig.sh, realtime): the recorder is then an
 observer that can never hold the control loop back; what it misses is counted by the
@@ -35,11 +38,16 @@ from rig_ros.node_main import shutdown, watch_run_script
 
 from . import qos as bag_qos
 from .msgdefs import complete_definition
+from .stamp_order import StampOrder
 
 DISCOVERY_PERIOD_S = 0.1
 DIAGNOSTICS_PERIOD_S = 1.0  # wall s between /diagnostics messages
 # CDR: a 4-byte encapsulation header, then a leading std_msgs/Header's stamp.
 STAMP = struct.Struct("<iI")
+# --log-time stamp: a message is written at the latest once it is this much sim time
+# behind the newest stamp (a topic that stopped must not hold the others in memory:
+# at h = 1 ms, 10 s are ~50,000 messages).
+STAMP_ORDER_WINDOW_NS = 10_000_000_000
 
 
 def split_ros_args(argv):
@@ -72,6 +80,9 @@ def parse_args(argv):
     which.add_argument("--all", action="store_true", help="every topic discovered")
     parser.add_argument("--use-sim-time", action="store_true",
                         help="log times from /clock; nothing is written before the first /clock")
+    parser.add_argument("--log-time", choices=("receive", "stamp"), default="receive",
+                        help="receive: log times are receive times (rosbag2's); stamp: the "
+                             "rig's sim-time stamps, written in their order (lockstep)")
     parser.add_argument("--max-duration", type=float, metavar="S",
                         help="split into a new file after S seconds (of log time) per file")
     parser.add_argument("--max-size", type=int, metavar="BYTES",
@@ -128,6 +139,7 @@ class Recorder(Node):
         self.recorded = {}        # topic -> has a header
         self.stamps = {}          # stamped topic -> the stamps written
         self.before_clock = 0
+        self.order = StampOrder(STAMP_ORDER_WINDOW_NS) if args.log_time == "stamp" else None
         self.next_discovery = 0.0
         self.stopping = False
 
@@ -173,6 +185,16 @@ class Recorder(Node):
         self.clock_started = True
 
     def record(self, topic, data):
+        stamps = self.stamps.get(topic)
+        if stamps is not None:  # (written now, or held and written at the latest at close)
+            if self.order is not None or self.clock_started:
+                stamps.add(contract.raw_stamp(data))
+        if self.order is not None:
+            self.order.add(topic, data, contract.raw_stamp(data)
+                           if topic in contract.STAMPED_TOPICS else None)
+            for message in self.order.ready():
+                self.writer.write(*message)
+            return
         if not self.clock_started:
             self.before_clock += 1  # no /clock yet: no time to log it at
             return
@@ -183,9 +205,6 @@ class Recorder(Node):
             sec, nanosec = STAMP.unpack_from(data, 4)
             publish_time = sec * 1_000_000_000 + nanosec
         self.writer.write(topic, data, now, publish_time)
-        stamps = self.stamps.get(topic)
-        if stamps is not None:
-            stamps.add(contract.raw_stamp(data))
 
     def run(self):
         while self.inbox.ok() and not self.stopping:
@@ -205,9 +224,18 @@ class Recorder(Node):
         """The stamps written per topic, as run_rig.sh's check reads them."""
         return {"node": "recorder", "received_stamps": {t: stamp_runs(s) for t, s in
                                                         self.stamps.items()},
-                "recorded": {t.name: t.message_count for t in self.writer.topics.values()}}
+                "recorded": {t.name: t.message_count for t in self.writer.topics.values()},
+                "written_out_of_order": self.order.late if self.order is not None else 0}
 
     def close(self):
+        if self.order is not None:
+            for message in self.order.ready(everything=True):
+                self.writer.write(*message)
+            if self.order.late:
+                self.get_logger().warning(
+                    f"{self.order.late} messages came more than "
+                    f"{STAMP_ORDER_WINDOW_NS / 1e9:g} s of sim time behind the others: written "
+                    "out of log-time order")
         self.writer.close()
         if self.args.report:
             with open(self.args.report, "w") as f:

@@ -51,6 +51,44 @@ def test_every_message_is_recorded_once(recorded):
     assert meta["message_count"] == sum(counts.values())
 
 
+def test_lockstep_log_times_are_the_stamps_in_order(recorded):
+    """A lockstep bag replays its topics in step (issue 13: log times were -1.9 to
+    +5.5 s off the stamps): every message is logged at its sim-time stamp (/clock at
+    its value) and the file holds them in log-time order; checked with mcap's reader."""
+    bag, _ = recorded
+    with open(bag / "fig8a_bag_0.mcap", "rb") as f:
+        reader = make_reader(f)
+        in_file_order = [(channel.topic, message.log_time, message.data)
+                         for _, channel, message in reader.iter_messages(log_time_order=False)]
+    assert len(in_file_order) == 5 * N + N + DELAY
+    log_times = [log for _, log, _ in in_file_order]
+    assert log_times == sorted(log_times)
+    for topic, log_ns, data in in_file_order:
+        sec, nanosec = np.frombuffer(data[4:12], dtype="<i4")[0], \
+            np.frombuffer(data[8:12], dtype="<u4")[0]
+        assert log_ns == int(sec) * 1_000_000_000 + int(nanosec), topic
+    assert log_times[-1] == (N - 1 + DELAY) * 10_000_000  # the converter's last torque
+
+
+def test_stamp_order_holds_a_message_until_every_topic_came_as_far():
+    from rig_bag.stamp_order import StampOrder
+    order = StampOrder(window_ns=100)
+    order.add("a", b"a1", 10)
+    order.add("b", b"b0", 0)
+    assert [m[1] for m in order.ready()] == [b"b0"]  # b could still send up to 10
+    order.add("a", b"a2", 20)
+    order.add("c", b"diag", None)                  # no sim time: at the newest, 20
+    order.add("b", b"b1", 20)
+    assert [(m[1], m[2]) for m in order.ready()] == [(b"a1", 10), (b"a2", 20), (b"diag", 20),
+                                                     (b"b1", 20)]
+    order.add("a", b"a3", 500)                     # b silent: 100 of sim time at most
+    order.add("b", b"b2", 300)
+    assert [m[1] for m in order.ready()] == [b"b2"] and len(order) == 1
+    order.add("b", b"b-late", 250)                 # behind what was written
+    assert [m[1] for m in order.ready(everything=True)] == [b"b-late", b"a3"]
+    assert order.late == 1
+
+
 def test_rosbags_reads_every_message_with_types_and_qos(recorded):
     bag, _ = recorded
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
@@ -126,7 +164,8 @@ def test_rig_bag_info_and_rigctl_plot(recorded, tmp_path):
     summary = json.loads(out.stdout)
     assert summary["topics"]["/rig/encoders"] == {"type": "sensor_msgs/msg/JointState",
                                                   "count": N}
-    assert summary["duration_s"] == pytest.approx(DURATION_S, abs=1e-9)  # log time = sim time
+    # log time = stamp: to the converter's last torque, one delay after the last sample
+    assert summary["duration_s"] == pytest.approx((N - 1 + DELAY) * 0.01, abs=1e-9)
     assert summary["run"]["scenario"] == "fig8a"
     text = subprocess.run(["ros2", "run", "rig_bag", "info", str(bag)], capture_output=True,
                           text=True, check=True).stdout
