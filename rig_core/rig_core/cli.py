@@ -1,6 +1,7 @@
 """rigctl: simulate the emulated rig offline, reproduce the paper, sweep parameters."""
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -82,16 +83,29 @@ def _print_summary(m):
         print(f"{key:<{width}}  {value}")
 
 
+@contextlib.contextmanager
+def _naming_file(path):
+    """An OSError while writing ``path`` names it (a full disk says only its reason)."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is not None:
+            raise
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
+
+
 def cmd_simulate(args):
     from .simulate import COLUMNS, evaluate
     scenario, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
     run, m = evaluate(scenario, params)
     if args.csv:
-        np.savetxt(args.csv, run.table(), delimiter=",", header=",".join(COLUMNS), comments="",
-                   fmt="%.17g")
+        with _naming_file(args.csv):
+            np.savetxt(args.csv, run.table(), delimiter=",", header=",".join(COLUMNS),
+                       comments="", fmt="%.17g")
     if args.plot:
         from .plots import paper_figure
-        paper_figure([(scenario.title, run)], args.plot, scenario.title, params)
+        with _naming_file(args.plot):
+            paper_figure([(scenario.title, run)], args.plot, scenario.title, params)
     if args.json:
         print(json.dumps(json_safe(m)))
     else:

@@ -19,7 +19,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
 from rig_core import boundary
-from rig_core.params import ParameterError, flatten
+from rig_core.params import ParameterError, flatten, yaml_problem
 
 # Wall-clock seconds before a node says what it is waiting for.
 PATIENCE_S = 5.0
@@ -149,9 +149,16 @@ def check_params_files(argv):
                 tree = yaml.safe_load(f)
         except OSError as exc:
             raise ParameterError(f"--params-file {path}: cannot read it ({exc.strerror})") from None
+        except UnicodeDecodeError as exc:
+            raise ParameterError(f"--params-file {path}: not a text file (byte {exc.start} is "
+                                 "not UTF-8): a params file is YAML") from None
         except yaml.YAMLError as exc:
-            raise ParameterError(f"--params-file {path}: not valid YAML ({exc})") from None
-        for node_name, group in (tree or {}).items():
+            raise ParameterError(f"--params-file {path}: not valid YAML ({yaml_problem(exc)})") \
+                from None
+        if not isinstance(tree, dict) or not tree:
+            raise ParameterError(f"--params-file {path}: no parameters in it (a ROS 2 params "
+                                 "file is a mapping: NODE_OR_/**: {ros__parameters: {...}})")
+        for node_name, group in tree.items():
             parameters = group.get("ros__parameters") if isinstance(group, dict) else None
             if not isinstance(parameters, dict):
                 raise ParameterError(f"--params-file {path}: {node_name} has no ros__parameters "

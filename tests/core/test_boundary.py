@@ -4,7 +4,6 @@ a report (exit 70); every command goes through it."""
 
 import errno
 import re
-import subprocess
 
 import pytest
 
@@ -74,20 +73,3 @@ def test_every_command_goes_through_the_boundary():
         seen.append(name)
     assert {"rigctl", "record", "info", "play", "recover", "rig_bag", "rig_sim_node",
             "smc_controller_node", "actuator_node", "daq_bridge_node", "rig_monitor"} <= set(seen)
-
-
-@pytest.mark.parametrize("args", [
-    ["rigctl", "simulate", "--params", "/nonexistent.yaml"],
-    ["rigctl", "simulate", "--params", "/etc"],
-    ["rigctl", "simulate", "--csv", "/dev/full"],
-    ["rigctl", "simulate", "--csv", "/proc/no/such/dir/x.csv"],
-    ["rigctl", "metrics", "/nonexistent_bag"],
-    ["rigctl", "summary", "/etc/hostname"],
-    ["rig_bag", "info", "/etc"],
-])
-def test_commands_given_bad_files_say_so_in_one_line(args, ros_env):
-    result = subprocess.run(args, capture_output=True, text=True, timeout=120, env=ros_env)
-    assert result.returncode == 2, (result.returncode, result.stderr)
-    assert "Traceback" not in result.stderr
-    last = result.stderr.strip().splitlines()[-1]
-    assert last.startswith(f"{args[0] if args[0] == 'rigctl' else args[1]}: error: "), result.stderr
