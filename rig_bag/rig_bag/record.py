@@ -46,8 +46,8 @@ DIAGNOSTICS_PERIOD_S = 1.0  # wall s between /diagnostics messages
 STAMP = struct.Struct("<iI")
 # --log-time stamp: a message is written at the latest once it is this much sim time
 # behind the newest stamp (a topic that stopped must not hold the others in memory:
-# at h = 1 ms, 10 s are ~50,000 messages).
-STAMP_ORDER_WINDOW_NS = 10_000_000_000
+# at h = 1 ms, 30 s are ~200,000 messages, ~20 MB; a lagging topic is seconds behind).
+STAMP_ORDER_WINDOW_NS = 30_000_000_000
 
 
 def split_ros_args(argv):
@@ -139,7 +139,8 @@ class Recorder(Node):
         self.recorded = {}        # topic -> has a header
         self.stamps = {}          # stamped topic -> the stamps written
         self.before_clock = 0
-        self.order = StampOrder(STAMP_ORDER_WINDOW_NS) if args.log_time == "stamp" else None
+        self.order = (StampOrder(STAMP_ORDER_WINDOW_NS, contract.STAMPED_TOPICS.intersection(
+            args.topics or ())) if args.log_time == "stamp" else None)
         self.next_discovery = 0.0
         self.stopping = False
 

@@ -8,19 +8,23 @@ logged at its stamp (a /clock message at its clock value; a message without a si
 time stamp at the latest sim time seen) and written in log-time order: a message
 is held until every stamped topic has come as far (each topic comes in its own
 stamp order), or until it is ``window_ns`` of sim time behind the newest stamp (a
-topic that stopped must not hold the rest in memory). A message older than what
-was already written is written anyway and counted (``late``).
+topic that stopped must not hold the rest in memory). The topics to wait for are
+named up front (``topics``): a topic whose first messages come late (its first
+heartbeat-paced repair, ~0.1 s of wall time, is seconds of sim time at the lockstep
+rate) holds the others from the start. A message older than what was already written
+is written anyway and counted (``late``).
 """
 
 import heapq
 
 
 class StampOrder:
-    def __init__(self, window_ns):
+    def __init__(self, window_ns, topics=()):
         self.window_ns = window_ns
         self.held = []          # heap of (log time, arrival, topic, data, publish time)
         self.arrivals = 0
-        self.latest = {}        # stamped topic -> its newest log time
+        # stamped topic -> its newest log time (-1: none yet, of a topic waited for)
+        self.latest = {topic: -1 for topic in topics}
         self.newest_ns = 0      # the newest sim time seen on any topic
         self.written_ns = None  # log time of the last message written
         self.late = 0           # written behind an already written one

@@ -87,6 +87,12 @@ def test_stamp_order_holds_a_message_until_every_topic_came_as_far():
     order.add("b", b"b-late", 250)                 # behind what was written
     assert [m[1] for m in order.ready(everything=True)] == [b"b-late", b"a3"]
     assert order.late == 1
+    # a topic named up front holds the others until it comes
+    order = StampOrder(window_ns=100, topics=("a", "b"))
+    order.add("a", b"a1", 10)
+    assert list(order.ready()) == []
+    order.add("b", b"b0", 0)
+    assert [m[1] for m in order.ready()] == [b"b0"]
 
 
 def test_rosbags_reads_every_message_with_types_and_qos(recorded):

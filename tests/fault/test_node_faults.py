@@ -209,7 +209,9 @@ def test_a_reader_joining_mid_run_gets_repeats_that_change_nothing(tmp_path, ros
     """A new reader of /rig/encoders mid-run (a recorder started late) makes the
     simulator publish again the samples whose torques have not come: the controller
     has answered some of them already, and answers those again with the same command."""
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *EARLY_ON, *ISSUE7_CONTROLLER)
+    # 300 s simulated: long enough to join it 1 s in (RTF 20-50)
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", "--duration", "300", *EARLY_ON,
+                    *ISSUE7_CONTROLLER)
     injector = Injector(int(ros_env["ROS_DOMAIN_ID"]))
     try:
         assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
@@ -223,7 +225,7 @@ def test_a_reader_joining_mid_run_gets_repeats_that_change_nothing(tmp_path, ros
     assert "a new reader of /rig/encoders: publishing again" in run.log("rig_sim_node")
     controller = {kv.key: kv.value for kv in injector.statuses["/smc_controller_node"].values}
     assert int(controller["samples_repeated"]) >= 1
-    reference, _ = offline(tmp_path, "fig8a", *EARLY_ON, *ISSUE7_CONTROLLER)
+    reference, _ = offline(tmp_path, "fig8a", "--duration", "300", *EARLY_ON, *ISSUE7_CONTROLLER)
     assert_same_samples(run.samples, reference, tolerance=1e-12)
 
 

@@ -29,6 +29,10 @@ def domain_of(run):
     return int(re.search(r"ROS_DOMAIN_ID=(\d+)", run.stderr).group(1))
 
 
+# A lockstep run long enough to freeze a node in it (fig8a's 60 s take ~1.2 s at RTF 50)
+LONG_LOCKSTEP = ("--duration", "600")
+
+
 def problems(run):
     return json.loads((run.out_dir / "integrity.json").read_text())["problems"]
 
@@ -38,6 +42,7 @@ def wait_until_running(run, mode="lockstep", timeout=90):
 
 
 def freeze(pid, seconds):
+    assert pid is not None, "the node had ended before it could be frozen"
     os.kill(pid, signal.SIGSTOP)
     time.sleep(seconds)
     os.kill(pid, signal.SIGCONT)
@@ -99,12 +104,13 @@ def test_an_observer_frozen_3_s_in_realtime_costs_the_loop_nothing(tmp_path, ros
 
 def test_a_monitor_frozen_4_s_in_lockstep_delays_the_run_and_loses_nothing(tmp_path, ros_env):
     """Before: 1515-2534 samples never reached the monitor and the run hung."""
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a")
+    # 600 s simulated: a lockstep fig8a of 60 s is over in ~1.2 s at RTF 50
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LONG_LOCKSTEP)
     wait_until_running(run)
-    time.sleep(1.5)
+    time.sleep(0.5)
     freeze(run.pid_of("rig_monitor"), 4.0)
     assert run.wait() == 0, run.stderr
-    reference, _ = offline(tmp_path, "fig8a")
+    reference, _ = offline(tmp_path, "fig8a", *LONG_LOCKSTEP)
     assert_same_samples(run.samples, reference, tolerance=1e-12)
 
 
@@ -113,16 +119,16 @@ def test_a_controller_frozen_7_s_in_lockstep_is_whole_or_named(tmp_path, ros_env
     dead and drop what they held for it. The run resumes, or fails naming what is
     missing; it never reports a short run as whole (before: 255 commands missing,
     exit 0)."""
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", "--duration", "30")
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LONG_LOCKSTEP)
     wait_until_running(run)
-    time.sleep(1.0)
+    time.sleep(0.5)
     freeze(run.pid_of("smc_controller_node"), 7.0)
     code = run.wait()
     print(f"\ncontroller frozen 7 s: exit {code}; " + "; ".join(
         problems(run) if (run.out_dir / "integrity.json").exists() else []))
     assert code in (0, 1, 3), run.stderr
     if code == 0:
-        reference, _ = offline(tmp_path, "fig8a", "--duration", "30")
+        reference, _ = offline(tmp_path, "fig8a", *LONG_LOCKSTEP)
         assert_same_samples(run.samples, reference, tolerance=1e-12)
     else:
         assert "run_rig.sh: failed" in run.stderr or "is missing" in run.stderr
