@@ -1,4 +1,7 @@
-"""rig_bag info BAG: duration, start, size, and count and type per topic."""
+"""rig_bag info BAG: duration, start, size, and count and type per topic.
+
+Every chunk is read (its CRC checked) and every message decoded with its schema: the
+counts are of the messages that can be used, and whatever is wrong is said (exit 3)."""
 
 import argparse
 import datetime

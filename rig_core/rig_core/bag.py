@@ -16,17 +16,23 @@ a bare or truncated file still says what it holds.
 """
 
 import heapq
+import mmap
 import os
+import re
 import struct
 import time
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from mcap.exceptions import McapError
-from mcap.reader import make_reader
-from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer,
+                          Header, Message, MessageIndex, Metadata, MetadataIndex, Schema,
+                          Statistics, SummaryOffset)
+from mcap.stream_reader import CRCValidationError, get_chunk_data_stream
+from mcap.summary import Summary
 from mcap.writer import CompressionType, Writer
 
 METADATA_FILE = "metadata.yaml"
@@ -50,19 +56,29 @@ EXIT_DAMAGED = 3
 
 
 def report_damage(tool, damage):
-    """Print what a damaged bag lost (stderr); the exit status to use."""
+    """Print what a damaged bag lost, and what it holds that was not used (stderr); the
+    exit status to use."""
     import sys
     for problem in damage:
         print(f"{tool}: error: {problem}", file=sys.stderr)
     if damage:
-        print(f"{tool}: error: the bag is damaged; the result above uses every intact message. "
-              "`rig_bag recover BAG` repairs it.", file=sys.stderr)
+        print(f"{tool}: error: {_closing_advice(damage)}", file=sys.stderr)
         return EXIT_DAMAGED
     return 0
 
 
-# What a damaged MCAP file raises while it is read front to back.
-STREAM_ERRORS = (McapError, struct.error, ValueError, EOFError, OSError, KeyError)
+def _closing_advice(problems):
+    """The sentence after a bag's problems: `rig_bag recover` repairs damage, but not
+    what was recorded (ContentProblem)."""
+    damaged = [p for p in problems if not isinstance(p, ContentProblem)]
+    if not damaged:
+        return ("the bag holds messages that were not used (above); the result uses every "
+                "other message. They are what was recorded: `rig_bag recover` does not "
+                "change them.")
+    return ("the bag is damaged; the result above uses every intact message. "
+            "`rig_bag recover BAG` repairs it"
+            + ("" if len(damaged) == len(problems) else
+               " (not the messages that were not used: they are what was recorded)") + ".")
 
 
 @dataclass
@@ -311,71 +327,521 @@ class RawMessage:
     schema: object = None  # the mcap Schema record (for decoding)
 
 
+# -- MCAP records, for reading a damaged file (the MCAP spec, version 0): the file is
+# the magic, then records (opcode u8, body length u64 LE, body), the magic again.
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+_PREFIX = struct.Struct("<BQ")            # a record's opcode and body length
+_FOOTER_BYTES = _PREFIX.size + 8 + 8 + 4   # summary_start, summary_offset_start, summary_crc
+# A chunk's body before its compressed data: message start and end time, uncompressed
+# size, uncompressed CRC, then the compression's length (the name, and the data's length
+# u64, follow).
+_CHUNK_HEAD = struct.Struct("<QQQII")
+_CRC_IN_CHUNK = 8 + 8 + 8                  # offset of the uncompressed CRC in a chunk's body
+_COMPRESSIONS = (b"", b"zstd", b"lz4")
+_MAX_CHUNK_BYTES = 1 << 32                 # above this an uncompressed size is damage
+# The records of a file, parsed by mcap's record classes.
+_RECORDS = {Opcode.HEADER: Header, Opcode.FOOTER: Footer, Opcode.SCHEMA: Schema,
+            Opcode.CHANNEL: Channel, Opcode.MESSAGE: Message, Opcode.CHUNK: Chunk,
+            Opcode.MESSAGE_INDEX: MessageIndex, Opcode.CHUNK_INDEX: ChunkIndex,
+            Opcode.ATTACHMENT: Attachment, Opcode.ATTACHMENT_INDEX: AttachmentIndex,
+            Opcode.STATISTICS: Statistics, Opcode.METADATA: Metadata,
+            Opcode.METADATA_INDEX: MetadataIndex, Opcode.SUMMARY_OFFSET: SummaryOffset,
+            Opcode.DATA_END: DataEnd}
+# Where reading may resume after damaged bytes: at a chunk, message index, metadata or
+# data end record (the opcode, then a length below 4 GiB: its high four bytes zero).
+# A candidate is taken only if it checks (a chunk its CRC, the others their exact
+# layout), so that the bytes of a compressed chunk are not taken for records.
+_RESUME_AT = re.compile(rb"(?=[\x06\x07\x0c\x0f][\x00-\xff]{4}\x00\x00\x00\x00)")
+
+
+class _Bad(Exception):
+    """Bytes that are not the record they should be; the message says why.
+    ``chunk``: the chunk's own header when it was a chunk whose data is damaged."""
+
+    def __init__(self, why, chunk=None):
+        super().__init__(why)
+        self.chunk = chunk
+
+
+class _Window:
+    """read() over buf[start:end], for mcap's record parsers (which read a stream),
+    without copying the rest of the file."""
+
+    def __init__(self, buf, start, end):
+        self.buf, self.pos, self.end = buf, start, end
+
+    def read(self, size):
+        data = self.buf[self.pos:min(self.pos + max(size, 0), self.end)]
+        self.pos += len(data)
+        return data
+
+
+def _parse(buf, pos, end):
+    """(record, end offset) of the record at ``pos``, parsed by mcap; _Bad unless it is
+    whole before ``end``, of a kind the spec defines, and its fields fill its length
+    exactly. (The spec lets a reader skip unknown kinds and trailing bytes: this
+    project's files have none, and in a damaged file they are damage.)"""
+    if pos + _PREFIX.size > end:
+        raise _Bad(f"a record cut short at byte {end}")
+    opcode, length = _PREFIX.unpack_from(buf, pos)
+    kind = _RECORDS.get(opcode)
+    if kind is None:
+        raise _Bad(f"no MCAP record there (opcode 0x{opcode:02x})")
+    body = pos + _PREFIX.size
+    if length > end - body:
+        raise _Bad(f"a {kind.__name__} record whose length ({length} bytes) runs past byte {end}")
+    stream = ReadDataStream(_Window(buf, body, body + length))
+    try:
+        record = kind.read(stream, length) if kind is Message else kind.read(stream)
+    except Exception as exc:  # noqa: BLE001 - whatever damaged bytes make mcap's parser raise
+        raise _Bad(f"an unreadable {kind.__name__} record ({type(exc).__name__}: {exc})") from None
+    if stream.count != length:
+        raise _Bad(f"a {kind.__name__} record of {stream.count} bytes in a length of {length}")
+    return record, body + length
+
+
+def _unpack_chunk(chunk):
+    """The records of a chunk, and {channel id: [(log time, offset)]} of its messages
+    (what its message index must say); _Bad unless it decompresses to its CRC."""
+    if chunk.uncompressed_size > _MAX_CHUNK_BYTES:
+        raise _Bad(f"a chunk of {chunk.uncompressed_size} bytes uncompressed", chunk)
+    if chunk.uncompressed_size == 0:  # (writers write no empty chunk: zeroed bytes parse so)
+        raise _Bad("an empty chunk", chunk)
+    try:
+        stream, size = get_chunk_data_stream(chunk, validate_crc=True)
+    except CRCValidationError:
+        raise _Bad("a chunk whose data fails its CRC", chunk) from None
+    except Exception as exc:  # noqa: BLE001 - zstd, lz4: damaged data raises anything
+        raise _Bad(f"a chunk whose data does not decompress ({type(exc).__name__}: {exc})",
+                   chunk) from None
+    if chunk.uncompressed_crc == 0 and size != chunk.uncompressed_size:  # (no CRC to check)
+        raise _Bad(f"a chunk of {size} bytes uncompressed, not {chunk.uncompressed_size}", chunk)
+    records, index = [], {}
+    try:
+        while stream.count < size:
+            offset = stream.count
+            opcode, length = stream.read1(), stream.read8()
+            if opcode == Opcode.MESSAGE:
+                record = Message.read(stream, length)
+                index.setdefault(record.channel_id, []).append((record.log_time, offset))
+            elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+                record = _RECORDS[opcode].read(stream)
+            else:  # a kind a chunk may hold in a later version of the spec (as mcap's reader)
+                stream.read(length)
+                continue
+            if stream.count != offset + _PREFIX.size + length:
+                raise ValueError(f"a record of length {length} at offset {offset} does not fit it")
+            records.append(record)
+    except Exception as exc:  # noqa: BLE001 - (the CRC matched: a writer's error)
+        raise _Bad(f"a chunk whose records are unreadable ({type(exc).__name__}: {exc})",
+                   chunk) from None
+    return records, index
+
+
+def _chunk_framed_by_length(buf, pos, end, _indexed):
+    """The chunk at ``pos`` as its length field frames it."""
+    record, record_end = _parse(buf, pos, end)
+    if not isinstance(record, Chunk):
+        raise _Bad(f"a {type(record).__name__} record where a chunk should be")
+    return record, record_end
+
+
+def _chunk_framed_by_fields(buf, pos, end, _indexed):
+    """The chunk at ``pos`` framed by its own data length, whatever its opcode and
+    length field say (mcap's indexed reader reads a chunk so, too)."""
+    stream = ReadDataStream(_Window(buf, pos + _PREFIX.size, end))
+    try:
+        chunk = Chunk.read(stream)
+    except Exception as exc:  # noqa: BLE001 - damaged header fields
+        raise _Bad(f"an unreadable chunk header ({type(exc).__name__}: {exc})") from None
+    # (Chunk.read takes what there is when the data runs past the end)
+    data_length_at = pos + _PREFIX.size + _CHUNK_HEAD.size + len(chunk.compression.encode())
+    if len(chunk.data) != struct.unpack_from("<Q", buf, data_length_at)[0]:
+        raise _Bad(f"a chunk whose data runs past byte {end}")
+    return chunk, pos + _PREFIX.size + stream.count
+
+
+def _chunk_framed_by_index(buf, pos, end, indexed):
+    """The chunk at ``pos`` where the summary's chunk index says it lies (its data ends
+    where the record ends), whatever its own length fields say."""
+    record_end = pos + indexed.chunk_length
+    if record_end > end or not 0 < indexed.compressed_size < indexed.chunk_length:
+        raise _Bad("a chunk index that does not fit the file")
+    [crc] = struct.unpack_from("<I", buf, pos + _PREFIX.size + _CRC_IN_CHUNK)
+    return Chunk(compression=indexed.compression,
+                 data=buf[record_end - indexed.compressed_size:record_end],
+                 message_start_time=indexed.message_start_time,
+                 message_end_time=indexed.message_end_time, uncompressed_crc=crc,
+                 uncompressed_size=indexed.uncompressed_size), record_end
+
+
+def _read_chunk(buf, pos, end, indexed):
+    """(chunk, records, message index, end offset, how) of the chunk at ``pos``, checked
+    by its CRC: framed by its length field, else by its own data length (a damaged
+    length field), else by the summary's chunk index ``indexed`` (if any). ``how`` is
+    None when it was framed as written, else a phrase saying how it was read."""
+    framings = [(_chunk_framed_by_length, None),
+                (_chunk_framed_by_fields, "by its data length")]
+    if indexed is not None:
+        framings.append((_chunk_framed_by_index, "through the summary's chunk index"))
+    failures = []
+    for frame, how in framings:
+        try:
+            chunk, chunk_end = frame(buf, pos, end, indexed)
+            if how is not None and chunk.uncompressed_crc == 0:
+                # framed otherwise than written: only its CRC can show it is a chunk
+                raise _Bad("a chunk without a CRC, and its length field is damaged", chunk)
+            records, index = _unpack_chunk(chunk)
+            return chunk, records, index, chunk_end, how
+        except _Bad as bad:
+            failures.append(bad)
+    # why as framed by its length field; the header of any framing that found one
+    raise _Bad(str(failures[0]), next((f.chunk for f in failures if f.chunk), None))
+
+
+def _looks_like_chunk(buf, pos, end):
+    """A cheap look at the header of a chunk candidate before it is parsed: a known
+    compression, and a data length that fills the record's length exactly."""
+    body = pos + _PREFIX.size
+    if body + _CHUNK_HEAD.size > end:
+        return False
+    length = _PREFIX.unpack_from(buf, pos)[1]
+    compression_length = _CHUNK_HEAD.unpack_from(buf, body)[-1]
+    data_length_at = body + _CHUNK_HEAD.size + compression_length
+    if compression_length > 4 or data_length_at + 8 > end:
+        return False
+    if buf[body + _CHUNK_HEAD.size:data_length_at] not in _COMPRESSIONS:
+        return False
+    data_length = struct.unpack_from("<Q", buf, data_length_at)[0]
+    return _CHUNK_HEAD.size + compression_length + 8 + data_length == length
+
+
+def _resumes_at(buf, pos, end):
+    """Whether a record that checks itself starts at ``pos`` (see _RESUME_AT)."""
+    try:
+        if buf[pos] == Opcode.CHUNK:
+            if not _looks_like_chunk(buf, pos, end):
+                return False
+            _unpack_chunk(_chunk_framed_by_length(buf, pos, end, None)[0])
+        else:
+            _parse(buf, pos, end)
+        return True
+    except _Bad:
+        return False
+
+
+def _time_span(start_ns, end_ns):
+    return f"log times {start_ns / 1e9:.3f}-{end_ns / 1e9:.3f} s"
+
+
+@dataclass
+class _Gap:
+    """Damaged bytes skipped: [start, resume) (resume None: to the end)."""
+    start: int
+    resume: int
+    why: str
+    chunk: object = None          # the damaged chunk's header (or index) at start, if any
+    lost_messages: int = 0        # what the lost chunk's message index counts
+
+
+@dataclass
+class _ChunkRead:
+    """A chunk read, and its message index: {channel id: [(log time, offset)]}."""
+    offset: int
+    expected_index: dict          # from its messages
+    found_index: dict = field(default_factory=dict)  # the message index records after it
+
+
+@dataclass
+class _Reading:
+    """What reading a file found, for the report at its end."""
+    size: int
+    end: int                      # of the data section (where the summary starts)
+    indexed: dict                 # chunk offset -> the summary's ChunkIndex
+    footer_at: int = None         # offset of the intact footer
+    magic_intact: bool = True
+    header_found: bool = False
+    data_end_found: bool = False
+    gaps: list = field(default_factory=list)
+    chunks: list = field(default_factory=list)
+    unknown_channels: dict = field(default_factory=dict)  # id -> messages of a lost channel
+
+
 class FileStream:
-    """One MCAP file read front to back, record by record, without its index: so that
-    a file cut short (a killed recorder) or with a corrupted chunk still gives every
-    message of its intact chunks. What is wrong goes into ``problems``, one sentence
-    each, naming the file and what was lost."""
+    """One MCAP file read record by record in file order, each record checked, so that
+    every message of every intact chunk is given whatever else is damaged.
+
+    A chunk whose length field is damaged is read by its own data length or through the
+    summary's chunk index; after damaged bytes, reading resumes at the next record that
+    checks itself (a chunk that decompresses to its CRC, a message index, a metadata
+    record) or at the next chunk of the summary's index, so damage or a cut loses only
+    the chunks it overlaps. The summary, where intact (its CRC), gives the schemas and
+    channels of chunks whose own were lost, and what was read is compared with its
+    statistics. Each problem goes into ``problems``: one sentence naming the file,
+    where, and what was lost. A file that is not MCAP at all raises BagError."""
 
     def __init__(self, file_path):
         self.path = Path(file_path)
         self.schemas, self.channels, self.metadata = {}, {}, {}
         self.problems = []
-        self.complete = False       # the footer was reached
-        self.valid_bytes = 0        # end of the last intact record
-        self.chunks_skipped = 0
+        self.summary = None         # mcap Summary, when the file's is intact
+        self.complete = False       # an intact footer ends the file
+        self.message_counts = {}    # channel id -> messages read
+        self.chunks_read = 0
+        self._summary_start = None
 
     def messages(self):
         """(schema, channel, message) of every intact message, in file order."""
         with open(self.path, "rb") as f:
             size = os.fstat(f.fileno()).st_size
-            records = StreamReader(f, emit_chunks=True, validate_crcs=True).records
-            while True:
-                try:
-                    record = next(records)
-                except StopIteration:
-                    break
-                except STREAM_ERRORS as exc:
-                    if self.valid_bytes == size:
-                        self.problems.append(
-                            f"{self.path.name}: ends after byte {size} without its footer (the "
-                            "recorder did not close it): what it had not yet flushed is lost")
-                    else:
-                        self.problems.append(
-                            f"{self.path.name}: damaged or cut short after byte {self.valid_bytes} "
-                            f"of {size} ({type(exc).__name__}: {exc}): the "
-                            f"{size - self.valid_bytes} bytes after it are lost")
-                    return
-                self.valid_bytes = f.tell()
-                if isinstance(record, Chunk):
-                    try:
-                        inner = breakup_chunk(record, validate_crc=True)
-                    except Exception as exc:  # noqa: BLE001 - zstd, lz4, CRC, record parsing:
-                        # whatever the damage, this chunk is lost and the next one may be fine
-                        self.chunks_skipped += 1
-                        self.problems.append(
-                            f"{self.path.name}: a corrupted chunk skipped (log times "
-                            f"{record.message_start_time / 1e9:.3f}-"
-                            f"{record.message_end_time / 1e9:.3f} s; {type(exc).__name__}: {exc})")
-                        continue
+            buf = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) if size else b""
+            try:
+                yield from self._read(buf, size)
+            finally:
+                if size:
+                    buf.close()
+
+    # -- the file's end: footer and summary
+    def _read_footer(self, buf, size):
+        """The offset of the file's footer if it is intact, else None; its summary into
+        ``self.summary`` if that is intact too."""
+        at = size - len(MCAP_MAGIC) - _FOOTER_BYTES
+        if at < len(MCAP_MAGIC) or buf[size - len(MCAP_MAGIC):] != MCAP_MAGIC:
+            return None
+        try:
+            footer, _ = _parse(buf, at, size - len(MCAP_MAGIC))
+        except _Bad:
+            return None
+        if not isinstance(footer, Footer):
+            return None
+        self.complete = True
+        start, name = footer.summary_start, self.path.name
+        if start == 0:
+            return at  # a file without a summary (legal; not one of ours)
+        if not len(MCAP_MAGIC) < start <= at:
+            self.problems.append(f"{name}: its footer is damaged (a summary start of byte "
+                                 f"{start}): read without its summary")
+            return at
+        # the CRC covers the summary and the footer up to the CRC itself
+        summary_crc = zlib.crc32(buf[start:at + _FOOTER_BYTES - 4])
+        if footer.summary_crc and summary_crc != footer.summary_crc:
+            self.problems.append(f"{name}: its summary or footer (bytes {start}-{size - 1}) is "
+                                 "damaged (CRC mismatch): read without its summary")
+            return at
+        summary, pos = Summary(), start
+        while pos < at:
+            try:
+                record, pos = _parse(buf, pos, at)
+            except _Bad as bad:
+                self.problems.append(f"{name}: its summary is unreadable at byte {pos} ({bad}): "
+                                     "read without it")
+                return at
+            if isinstance(record, Schema):
+                summary.schemas[record.id] = record
+            elif isinstance(record, Channel):
+                summary.channels[record.id] = record
+            elif isinstance(record, Statistics):
+                summary.statistics = record
+            elif isinstance(record, ChunkIndex):
+                summary.chunk_indexes.append(record)
+            elif isinstance(record, MetadataIndex):
+                summary.metadata_indexes.append(record)
+            elif isinstance(record, AttachmentIndex):
+                summary.attachment_indexes.append(record)
+        self.summary, self._summary_start = summary, start
+        return at
+
+    # -- the data section
+    @staticmethod
+    def _resume(buf, start, end, indexed):
+        """Where reading resumes after damage just before ``start``: the next record that
+        checks itself, or the next chunk the summary's index places; None if neither."""
+        next_indexed = min((o for o in indexed if start <= o < end), default=None)
+        stop = end if next_indexed is None else next_indexed
+        for candidate in _RESUME_AT.finditer(buf, start, stop):
+            if _resumes_at(buf, candidate.start(), end):
+                return candidate.start()
+        return next_indexed
+
+    def _read(self, buf, size):
+        name = self.path.name
+        if size < len(MCAP_MAGIC) and MCAP_MAGIC.startswith(buf[:size]):
+            self.problems.append(f"{name}: cut short at byte {size}, inside its magic: it holds "
+                                 "nothing")
+            return
+        footer_at = self._read_footer(buf, size)
+        summary = self.summary
+        if summary is not None:  # (the same ids as in the data section)
+            self.schemas.update(summary.schemas)
+            self.channels.update(summary.channels)
+        found = _Reading(
+            size=size, footer_at=footer_at, magic_intact=buf[:len(MCAP_MAGIC)] == MCAP_MAGIC,
+            end=(self._summary_start if summary is not None
+                 else footer_at if footer_at is not None else size),
+            indexed={c.chunk_start_offset: c for c in summary.chunk_indexes} if summary else {})
+        end, indexed = found.end, found.indexed
+        follows = None  # the chunk (or gap) that the message index records met are of
+        records_found = False
+        pos = len(MCAP_MAGIC)
+        while pos < end:
+            try:
+                if buf[pos] == Opcode.CHUNK or pos in indexed:
+                    record, inner, index, next_pos, how = _read_chunk(buf, pos, end,
+                                                                      indexed.get(pos))
                 else:
-                    inner = [record]
-                for r in inner:
-                    if isinstance(r, Message):
-                        channel = self.channels.get(r.channel_id)
-                        if channel is not None:
-                            yield self.schemas.get(channel.schema_id), channel, r
-                    elif isinstance(r, Schema):
-                        self.schemas[r.id] = r
-                    elif isinstance(r, Channel):
-                        self.channels[r.id] = r
-                    elif isinstance(r, Metadata):
-                        self.metadata[r.name] = dict(r.metadata)
-                    elif isinstance(r, Footer):
-                        self.complete = True
-        if not self.complete:
-            self.problems.append(f"{self.path.name}: cut short, no footer after byte "
-                                 f"{self.valid_bytes} (the recorder did not close it)")
+                    record, next_pos = _parse(buf, pos, end)
+            except _Bad as bad:
+                resume = self._resume(buf, pos + 1, end, indexed)
+                gap = _Gap(pos, resume, str(bad), bad.chunk or indexed.get(pos))
+                found.gaps.append(gap)
+                if resume is None:
+                    break
+                if gap.chunk is not None:  # its message index records count what was lost
+                    follows = gap
+                pos = resume
+                continue
+            records_found = True
+            if pos == len(MCAP_MAGIC) and isinstance(record, Header):
+                found.header_found = True
+            if isinstance(record, Chunk):
+                self.chunks_read += 1
+                if how is not None:
+                    self.problems.append(f"{name}: the chunk at byte {pos} has a damaged opcode "
+                                         f"or length field; it is intact and was read {how}")
+                follows = _ChunkRead(pos, index)
+                found.chunks.append(follows)
+                for inner_record in inner:
+                    if isinstance(inner_record, Message):
+                        message = self._message(inner_record, found)
+                        if message is not None:
+                            yield message
+                    else:
+                        self._register(inner_record)
+            elif isinstance(record, MessageIndex):
+                if isinstance(follows, _ChunkRead):
+                    follows.found_index[record.channel_id] = record.records
+                elif isinstance(follows, _Gap):
+                    follows.lost_messages += len(record.records)
+            else:
+                follows = None
+                if isinstance(record, Message):  # (legal outside chunks; not in our files)
+                    message = self._message(record, found)
+                    if message is not None:
+                        yield message
+                elif isinstance(record, (Schema, Channel)):
+                    self._register(record)
+                elif isinstance(record, Metadata):
+                    self.metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, DataEnd):
+                    found.data_end_found = True
+                    break
+                elif isinstance(record, Footer):  # (an intact footer whose end magic is not)
+                    break
+            pos = next_pos
+        if not (found.magic_intact or records_found or footer_at is not None):
+            raise BagError(f"{self.path}: not an MCAP file (it does not start with the MCAP "
+                           "magic, and no MCAP record was found in it)")
+        self._report(found)
+
+    def _register(self, record):
+        (self.schemas if isinstance(record, Schema) else self.channels)[record.id] = record
+
+    def _message(self, record, found):
+        channel = self.channels.get(record.channel_id)
+        if channel is None:
+            found.unknown_channels[record.channel_id] = \
+                found.unknown_channels.get(record.channel_id, 0) + 1
+            return None
+        self.message_counts[record.channel_id] = self.message_counts.get(record.channel_id, 0) + 1
+        return self.schemas.get(channel.schema_id), channel, record
+
+    # -- what is wrong, once the file is read
+    def _report(self, found):
+        name, problems = self.path.name, []
+        if not found.magic_intact:
+            problems.append(f"{name}: its magic (bytes 0-7) is damaged")
+        if not found.header_found and not (found.gaps and
+                                           found.gaps[0].start == len(MCAP_MAGIC)):
+            problems.append(f"{name}: no header record after its magic")
+        for gap in found.gaps:
+            problems.append(self._gap_sentence(gap, found.size, found.end, found.indexed))
+        if found.footer_at is None and not (found.gaps and found.gaps[-1].resume is None):
+            problems.append(
+                f"{name}: its summary or footer is missing or damaged (after its data end "
+                "record): read without them, its data section is intact"
+                if found.data_end_found else
+                f"{name}: ends after byte {found.size} without its footer (the recorder did not "
+                "close it): what it had not yet flushed is lost")
+        # message indexes: every chunk has one if the file has any (the summary says so)
+        has_indexes = any(chunk.found_index for chunk in found.chunks) or any(
+            c.message_index_length for c in found.indexed.values())
+        for chunk in found.chunks:
+            if has_indexes and chunk.found_index != chunk.expected_index:
+                problems.append(f"{name}: the message index of the chunk at byte {chunk.offset} "
+                                "is damaged or missing (the chunk is intact and was read)")
+        if found.unknown_channels:
+            problems.append(f"{name}: {sum(found.unknown_channels.values())} messages of "
+                            f"channel(s) {', '.join(map(str, sorted(found.unknown_channels)))} "
+                            "whose channel record is lost: skipped")
+        if self.summary is not None:
+            problems.extend(self._summary_mismatches(found))
+        self.problems.extend(problems)
+
+    def _summary_mismatches(self, found):
+        """How what was read differs from what the (intact) summary says was written."""
+        name, problems = self.path.name, []
+        for entry in self.summary.metadata_indexes:
+            if entry.name not in self.metadata:
+                problems.append(f"{name}: its metadata record {entry.name!r} (at byte "
+                                f"{entry.offset}) is lost")
+        if found.indexed:
+            unindexed = [c.offset for c in found.chunks if c.offset not in found.indexed]
+            if unindexed:
+                problems.append(f"{name}: its summary's chunk index lacks the chunk(s) at byte(s) "
+                                f"{', '.join(map(str, unindexed))}")
+        stats = self.summary.statistics
+        if stats is not None:
+            read = sum(self.message_counts.values())
+            short = {channel_id: (self.message_counts.get(channel_id, 0), count)
+                     for channel_id, count in stats.channel_message_counts.items()
+                     if self.message_counts.get(channel_id, 0) != count}
+            if read != stats.message_count or short:
+                topics = ", ".join(
+                    f"{self.channels[c].topic if c in self.channels else f'channel {c}'} "
+                    f"{got} of {count}" for c, (got, count) in sorted(short.items()))
+                problems.append(f"{name}: its summary counts {stats.message_count} messages; "
+                                f"{read} are readable" + (f" ({topics})" if topics else ""))
+        return problems
+
+    def _gap_sentence(self, gap, size, end, indexed):
+        """One sentence for damaged bytes skipped: where, why, and the chunks lost."""
+        stop = gap.resume if gap.resume is not None else end
+        lost = [c for offset, c in sorted(indexed.items()) if gap.start <= offset < stop]
+        if gap.chunk is not None and not lost:
+            lost = [gap.chunk]
+        messages = f"{gap.lost_messages} messages" if gap.lost_messages else "messages"
+        if gap.resume is None and not self.complete:
+            where = (f"damaged or cut short after byte {gap.start} of {size} ({gap.why}): the "
+                     f"{size - gap.start} bytes after it are lost")
+        elif gap.chunk is not None and len(lost) == 1:
+            span = _time_span(lost[0].message_start_time, lost[0].message_end_time)
+            return (f"{self.path.name}: a corrupted chunk skipped (at byte {gap.start}, {span}; "
+                    f"{gap.why}): its {messages} are lost")
+        else:
+            where = f"bytes {gap.start}-{stop - 1} are damaged ({gap.why}) and were skipped"
+        if lost:
+            span = _time_span(lost[0].message_start_time, lost[-1].message_end_time)
+            where += (f"; {len(lost)} chunk{'s' if len(lost) > 1 else ''} lost there ({span}), "
+                      f"with {'their' if len(lost) > 1 else 'its'} {messages}")
+        elif indexed:
+            where += "; no chunk was there: no message is lost"
+        return f"{self.path.name}: {where}"
+
+
+class ContentProblem(str):
+    """A problem with what a bag holds rather than with how it is stored (a message of
+    another type than its topic's, or one that does not decode): reported like damage,
+    but `rig_bag recover` does not change it."""
 
 
 def check_damage(damage, problems):
@@ -383,7 +849,7 @@ def check_damage(damage, problems):
     if not problems:
         return
     if damage is None:
-        raise BagError("; ".join(problems) + ". `rig_bag recover BAG` repairs the bag.")
+        raise BagError("; ".join(problems) + ". " + _closing_advice(problems))
     damage.extend(problems)
 
 
@@ -404,51 +870,69 @@ def iter_raw(path, topics=None, damage=None):
                                   message.publish_time, message.data,
                                   channel.metadata.get("offered_qos_profiles", ""), schema))
         problems.extend(stream.problems)
-    for *_, message in heapq.merge(*(one_file(p) for p in bag_files(path)),
-                                   key=lambda item: item[:3]):
+    files = bag_files(path)
+    for *_, message in heapq.merge(*(one_file(p) for p in files), key=lambda item: item[:3]):
         yield message
     check_damage(damage, problems)
 
 
-def _summary(file_path):
-    """The file's summary section, or None if the file has none (or a broken one)."""
-    try:
-        with open(file_path, "rb") as f:
-            return make_reader(f).get_summary()
-    except STREAM_ERRORS:
-        return None
+class _Decoders:
+    """Decoding functions of the schemas met (mcap_ros2's), one per distinct schema:
+    ids restart in each file of a split bag, so mcap_ros2's cache by id is not enough."""
+
+    def __init__(self):
+        self.by_schema = {}
+
+    def decode(self, schema, message_encoding, data):
+        """The decoded message; raises whatever a message that does not decode raises.
+        None when there is nothing to decode with (no ros2msg schema, not CDR)."""
+        from mcap_ros2.decoder import DecoderFactory
+        key = (message_encoding, schema.name, schema.encoding, schema.data) \
+            if schema is not None else None
+        if key not in self.by_schema:
+            try:
+                self.by_schema[key] = DecoderFactory().decoder_for(message_encoding, schema)
+            except Exception as exc:  # noqa: BLE001 - a schema mcap_ros2 cannot parse
+                self.by_schema[key] = exc
+        decoder = self.by_schema[key]
+        if isinstance(decoder, Exception):
+            raise decoder
+        return None if decoder is None else decoder(data)
 
 
-def _scanned_counts(file_path, problems):
-    """{topic: (type, qos, count)} and (first, last) log time, by reading every message."""
+def _file_table(file_path, problems, decode=False):
+    """Per-topic {topic: (type, qos, count)} and (first, last) log time of the messages
+    of one file that can be read (with ``decode``: and decoded with their schema; those
+    that do not decode are problems of content), every chunk read."""
     stream = FileStream(file_path)
-    counts, start, end = {}, None, None
+    decoders, undecodable = _Decoders(), {}
+    table, start, end = {}, None, None
     for schema, channel, message in stream.messages():
-        kind, qos, n = counts.get(channel.topic, (
+        if decode:
+            try:
+                decoders.decode(schema, channel.message_encoding, message.data)
+            except Exception as exc:  # noqa: BLE001 - whatever bad CDR makes the decoder raise
+                failures = undecodable.setdefault((channel.topic, schema.name if schema else ""),
+                                                  [0, exc])
+                failures[0] += 1
+                continue
+        kind, qos, n = table.get(channel.topic, (
             schema.name if schema else "", channel.metadata.get("offered_qos_profiles", ""), 0))
-        counts[channel.topic] = (kind, qos, n + 1)
+        table[channel.topic] = (kind, qos, n + 1)
         start = message.log_time if start is None else min(start, message.log_time)
         end = message.log_time if end is None else max(end, message.log_time)
+    for channel in stream.channels.values():  # the topics all of whose messages are lost
+        if channel.topic not in table:
+            schema = stream.schemas.get(channel.schema_id)
+            table[channel.topic] = (schema.name if schema else "",
+                                    channel.metadata.get("offered_qos_profiles", ""), 0)
     problems.extend(stream.problems)
-    return counts, start, end
-
-
-def _file_table(file_path, problems):
-    """Per-topic counts and log-time span of one file: from its summary where it is
-    intact, else by reading it through."""
-    summary = _summary(file_path)
-    if summary is None or summary.statistics is None:
-        return _scanned_counts(file_path, problems)
-    table = {}
-    for channel_id, channel in summary.channels.items():
-        schema = summary.schemas.get(channel.schema_id)
-        count = summary.statistics.channel_message_counts.get(channel_id, 0)
-        kind, qos, total = table.get(channel.topic, (
-            schema.name if schema else "", channel.metadata.get("offered_qos_profiles", ""), 0))
-        table[channel.topic] = (kind, qos, total + count)
-    stats = summary.statistics
-    span = (stats.message_start_time, stats.message_end_time) if stats.message_count else (None, None)
-    return (table, *span)
+    for (topic, kind), (count, exc) in undecodable.items():
+        problems.append(ContentProblem(
+            f"{stream.path.name}: {topic}: {count} message{'s' if count > 1 else ''} that "
+            f"do{'' if count > 1 else 'es'} not decode as {kind or 'its type'} "
+            f"({type(exc).__name__}: {exc}), not counted"))
+    return table, start, end
 
 
 def _add_counts(total, table):
@@ -458,7 +942,8 @@ def _add_counts(total, table):
 
 
 def topic_table(path, damage=None):
-    """{topic: (type, offered_qos_profiles YAML, count)} of every file."""
+    """{topic: (type, offered_qos_profiles YAML, count)} of every file (the messages
+    that can be read)."""
     table, problems = {}, []
     for file_path in bag_files(path):
         _add_counts(table, _file_table(file_path, problems)[0])
@@ -467,12 +952,17 @@ def topic_table(path, damage=None):
 
 
 def info(path, damage=None):
-    """What `rig_bag info` prints: duration, start, size, count and type per topic."""
+    """What `rig_bag info` prints: duration, start, size, count and type per topic.
+
+    Every chunk is read and every message decoded with its schema: the counts are of
+    the messages that can be used, and whatever is wrong (damage, or messages that do
+    not decode) is in "damage" (and ``damage``; see check_damage)."""
+    problems = []
     files = bag_files(path)
     start = end = None
-    topics, problems = {}, []
+    topics = {}
     for file_path in files:
-        table, s, e = _file_table(file_path, problems)
+        table, s, e = _file_table(file_path, problems, decode=True)
         _add_counts(topics, table)
         if s is not None:
             start = s if start is None else min(start, s)
@@ -484,7 +974,7 @@ def info(path, damage=None):
             "message_count": sum(count for _, _, count in topics.values()),
             "topics": {name: {"type": kind, "count": count}
                        for name, (kind, _, count) in sorted(topics.items())},
-            "run": run_description(path), "damage": problems}
+            "run": run_description(path), "damage": [str(p) for p in problems]}
 
 
 # ---------------------------------------------------------------- the rig's runs

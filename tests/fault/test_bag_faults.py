@@ -126,11 +126,12 @@ def test_a_corrupted_chunk_is_skipped_and_the_rest_is_used(good_bag, tmp_path):
             f.seek(index.chunk_start_offset + index.chunk_length // 2)
             f.write(b"\xff" * 64)
     bag, _ = damaged_copy(good_bag, tmp_path, corrupt)
-    info = sh("rig_bag", "info", bag)
-    assert info.returncode == 0  # the index is intact: info reads the summary
+    info = sh("rig_bag", "info", bag)  # info reads every chunk: it finds the damage too
+    assert info.returncode == EXIT_DAMAGED and "a corrupted chunk skipped" in info.stderr
     damage = []
     valid = list(iter_raw(bag, damage=damage))
-    assert len(damage) == 1 and "a corrupted chunk skipped" in damage[0]
+    assert "a corrupted chunk skipped" in damage[0]
+    assert f"{len(valid)} are readable" in damage[-1]  # (what the summary counts, and the rest)
     start, end = lost["span"]
     assert end > start and not any(start < m.log_time_ns < end for m in valid)
     assert any(m.log_time_ns > end for m in valid)  # what follows it is still read
