@@ -1,8 +1,9 @@
 """rig_bag recover BAG: repair a bag whose recorder was killed (or whose files were
 damaged). Every message of every intact chunk is kept; each damaged file is
 rewritten complete (the original kept as NAME.mcap.damaged); metadata.yaml is
-rebuilt. Prints what was recovered and what was lost. Exit 0 when the bag is whole
-again, 2 when it cannot be read at all."""
+rebuilt (also where it was damaged, or named a file that is missing). Prints what
+was recovered and what was lost. Exit 0 when the bag is whole again, 2 when it
+cannot be read at all (or is not an MCAP bag)."""
 
 import argparse
 import json
@@ -33,6 +34,8 @@ def main(argv=None):
             print(f"  {name:<28} {count:>9}")
         for problem in entry["lost"]:
             print(f"  lost: {problem}")
+    for problem in report["metadata"]:  # (it is rebuilt from the files)
+        print(problem)
     print(f"{args.bag}: {report['messages']} messages kept; metadata.yaml rebuilt")
     return 0
 

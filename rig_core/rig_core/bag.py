@@ -253,19 +253,40 @@ def bag_metadata(topics, files, custom_data):
 
 # ---------------------------------------------------------------- reading
 
-def bag_files(path):
-    """The MCAP files of a bag directory (in order) or a bare .mcap."""
+def bag_files(path, problems=None):
+    """The MCAP files of a bag directory (in order) or a bare .mcap.
+
+    A directory whose metadata.yaml cannot say which files the bag has (unreadable,
+    without relative_file_paths, or naming a file that is not there) gives the .mcap
+    files it holds instead, and what is wrong goes into the list ``problems`` (if given):
+    recover rebuilds metadata.yaml."""
     path = Path(path)
     if path.is_file():
         return [path]
     if not path.is_dir():
         raise BagError(f"{path}: no such bag (a rosbag2 directory or a .mcap file)")
-    meta = read_metadata(path)
+    trouble = None
+    try:
+        meta = read_metadata(path)
+    except BagError as exc:
+        meta, trouble = None, str(exc)
     if meta is not None:
-        return [path / p for p in meta["relative_file_paths"]]
+        listed = meta.get("relative_file_paths")
+        if not listed or not isinstance(listed, list) or not all(isinstance(p, str)
+                                                                  for p in listed):
+            trouble = f"{path / METADATA_FILE}: no list of the bag's files (relative_file_paths)"
+        else:
+            missing = [p for p in listed if not (path / p).is_file()]
+            if not missing:
+                return [path / p for p in listed]
+            trouble = (f"{path / METADATA_FILE}: lists {', '.join(missing)}, not in the bag: "
+                       "its messages are lost")
     files = mcap_files(path)
     if not files:
-        raise BagError(f"{path}: neither {METADATA_FILE} nor .mcap files")
+        raise BagError(f"{path}: no .mcap files" + (f" ({trouble})" if trouble else
+                                                     f" and no {METADATA_FILE}"))
+    if trouble is not None and problems is not None:
+        problems.append(f"{trouble}; read the directory's .mcap files instead")
     return files
 
 
@@ -281,9 +302,13 @@ def read_metadata(path):
     if not meta_path.is_file():
         return None
     try:
-        return yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"]
-    except (yaml.YAMLError, KeyError, TypeError) as exc:
+        meta = yaml.safe_load(meta_path.read_text())["rosbag2_bagfile_information"]
+    except (yaml.YAMLError, UnicodeDecodeError, KeyError, TypeError) as exc:
         raise BagError(f"{meta_path}: not a rosbag2 metadata file ({exc})") from None
+    if not isinstance(meta, dict):
+        raise BagError(f"{meta_path}: not a rosbag2 metadata file (its "
+                       "rosbag2_bagfile_information is not a mapping)")
+    return meta
 
 
 def annotate(path, key, value):
@@ -307,8 +332,11 @@ def annotate(path, key, value):
 def run_description(path):
     """The run's description (scenario, parameters, revision): metadata.yaml's
     custom_data, else the first file's "rig" metadata record; {} if neither."""
-    meta = read_metadata(path)
-    if meta is not None and meta.get("custom_data"):
+    try:
+        meta = read_metadata(path)
+    except BagError:
+        meta = None  # damaged: the files' own record still says it
+    if meta is not None and isinstance(meta.get("custom_data"), dict) and meta["custom_data"]:
         return dict(meta["custom_data"])
     stream = FileStream(bag_files(path)[0])
     for _ in stream.messages():  # the record comes first: stop at the first message
@@ -870,7 +898,7 @@ def iter_raw(path, topics=None, damage=None):
                                   message.publish_time, message.data,
                                   channel.metadata.get("offered_qos_profiles", ""), schema))
         problems.extend(stream.problems)
-    files = bag_files(path)
+    files = bag_files(path, problems)
     for *_, message in heapq.merge(*(one_file(p) for p in files), key=lambda item: item[:3]):
         yield message
     check_damage(damage, problems)
@@ -945,7 +973,7 @@ def topic_table(path, damage=None):
     """{topic: (type, offered_qos_profiles YAML, count)} of every file (the messages
     that can be read)."""
     table, problems = {}, []
-    for file_path in bag_files(path):
+    for file_path in bag_files(path, problems):
         _add_counts(table, _file_table(file_path, problems)[0])
     check_damage(damage, problems)
     return table
@@ -958,7 +986,7 @@ def info(path, damage=None):
     the messages that can be used, and whatever is wrong (damage, or messages that do
     not decode) is in "damage" (and ``damage``; see check_damage)."""
     problems = []
-    files = bag_files(path)
+    files = bag_files(path, problems)
     start = end = None
     topics = {}
     for file_path in files:
@@ -1042,7 +1070,8 @@ def recover(path):
     """Repair a bag whose recorder died (kill -9, power loss) or whose files were
     damaged: every message of every intact chunk is kept, each damaged file is
     rewritten (its original kept as NAME.mcap.damaged), and metadata.yaml is rebuilt
-    from what the files hold. Returns a report: per file what was recovered and lost.
+    from what the files hold. Returns a report: per file what was recovered and lost,
+    and what was wrong with metadata.yaml ("metadata").
     """
     import shutil
     directory = Path(path)
@@ -1051,7 +1080,15 @@ def recover(path):
     files = mcap_files(directory)
     if not files:
         raise BagError(f"{directory}: no .mcap files to recover")
-    topics, rows, custom, report = {}, [], {}, {"bag": str(directory), "files": []}
+    metadata_problems = []
+    bag_files(directory, metadata_problems)  # (what metadata.yaml says wrong: it is rebuilt)
+    try:
+        old_meta = read_metadata(directory) or {}
+    except BagError:
+        old_meta = {}
+    custom = old_meta.get("custom_data") if isinstance(old_meta.get("custom_data"), dict) else {}
+    topics, rows, report = {}, [], {"bag": str(directory), "files": [],
+                                     "metadata": metadata_problems}
     for file_path in files:
         stream = FileStream(file_path)
         messages = list(stream.messages())
@@ -1072,7 +1109,8 @@ def recover(path):
         if stream.problems:  # rewrite what is left as a complete file
             scratch = directory / f".recovering_{file_path.stem}"
             shutil.rmtree(scratch, ignore_errors=True)
-            writer = BagWriter(scratch, custom_data=stream.metadata.get(RUN_METADATA_RECORD, {}))
+            writer = BagWriter(scratch, custom_data=stream.metadata.get(RUN_METADATA_RECORD)
+                               or custom)
             for topic in file_topics.values():
                 writer.add_topic(TopicInfo(**{**topic.__dict__, "message_count": 0}))
             for _, channel, message in messages:
@@ -1093,5 +1131,5 @@ def recover(path):
         yaml.safe_dump({"rosbag2_bagfile_information": bag_metadata(topics.values(), rows, custom)},
                        out, sort_keys=False)
     report["messages"] = sum(e["messages"] for e in report["files"])
-    report["intact"] = all(e["intact"] for e in report["files"])
+    report["intact"] = all(e["intact"] for e in report["files"]) and not metadata_problems
     return report

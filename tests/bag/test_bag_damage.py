@@ -308,6 +308,41 @@ def test_info_and_recover_on_the_command_line(good_bag, layout, tmp_path):
     assert subprocess.run(["rig_bag", "info", str(bag)], capture_output=True).returncode == 0
 
 
+# -- metadata.yaml
+
+def test_metadata_without_its_file_list_is_damage_not_a_traceback(good_bag, layout, tmp_path):
+    bag, _ = damaged_copy(good_bag, tmp_path)
+    meta_path = bag / "metadata.yaml"
+    meta = yaml.safe_load(meta_path.read_text())
+    del meta["rosbag2_bagfile_information"]["relative_file_paths"]
+    meta_path.write_text(yaml.safe_dump(meta))
+    damage = []
+    assert info(bag, damage=damage)["message_count"] == layout["total"]
+    assert len(damage) == 1 and "relative_file_paths" in damage[0]
+    report = recover(bag)
+    assert report["metadata"] and report["messages"] == layout["total"]
+    damage = []
+    info(bag, damage=damage)
+    assert damage == [] and rosbags_count(bag) == layout["total"]
+
+
+def test_a_missing_file_of_a_split_bag_is_damage(tmp_path):
+    bag = write_bag(tmp_path / "split", rig_messages(seconds=6), split_duration_ns=2 * 10**9)
+    files = sorted(bag.glob("*.mcap"))
+    assert len(files) == 3
+    all_messages = len(list(iter_raw(bag)))
+    kept = all_messages - len(list(iter_raw(files[1])))
+    files[1].unlink()
+    damage = []
+    read = list(iter_raw(bag, damage=damage))
+    assert len(read) == kept and "split_1.mcap, not in the bag" in damage[0]
+    assert [m.log_time_ns for m in read] == sorted(m.log_time_ns for m in read)
+    assert recover(bag)["messages"] == kept
+    damage = []
+    assert info(bag, damage=damage)["message_count"] == kept and damage == []
+    assert rosbags_count(bag) == kept
+
+
 def test_damage_in_one_file_of_a_split_bag_keeps_the_others_in_order(tmp_path):
     bag = write_bag(tmp_path / "split", rig_messages(seconds=6), split_duration_ns=2 * 10**9)
     first = sorted(bag.glob("*.mcap"))[0]
