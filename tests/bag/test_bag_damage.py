@@ -9,7 +9,7 @@ what we read must be exactly the rest, and at least what mcap's own readers give
 import io
 import shutil
 import subprocess
-from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -22,8 +22,10 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from rig_bag.msgdefs import complete_definition
-from rig_core.bag import (EXIT_DAMAGED, BagError, BagWriter, ContentProblem, TopicInfo, info,
-                          iter_raw, recover, topic_table)
+from rig_core import cli
+from rig_core.bag import (EXIT_DAMAGED, RIG_TOPIC_TYPES, BagError, BagWriter, ContentProblem,
+                          TopicInfo, info, iter_raw, recover, report_damage, rig_samples,
+                          run_description, topic_table)
 
 SECONDS = 8               # of log time: BagWriter closes a chunk every second of it
 RATE_HZ = 50
@@ -381,6 +383,69 @@ def test_an_mcap_file_whose_start_was_overwritten_is_damaged_not_foreign(good_ba
     assert any("magic" in p for p in damage)
 
 
+# -- a cut bag says what damage it found
+
+def test_metrics_of_a_bag_cut_in_its_first_bytes_says_it_is_damaged(good_bag, tmp_path, capsys):
+    bag, _ = damaged_copy(good_bag, tmp_path, cut=500)
+    with pytest.raises(BagError, match="no /rig/encoders samples.*cut short after byte"):
+        rig_samples(bag, damage=[])
+    assert cli.main(["metrics", str(bag)]) == 2
+    err = capsys.readouterr().err
+    assert "no /rig/encoders samples" in err and "damaged or cut short" in err
+    assert run_description(bag) == RUN
+
+
+# -- rig topics of another type or shape
+
+def test_rig_samples_ignore_and_count_messages_of_another_type(tmp_path):
+    bag = write_bag(tmp_path / "strings",
+                    [(ENCODERS, TYPESTORE.serialize_cdr(TYPESTORE.types["std_msgs/msg/String"](
+                        data=f"sample {k}"), "std_msgs/msg/String"), k * 10**7) for k in range(12)],
+                    topics=[(ENCODERS, "std_msgs/msg/String")])
+    with pytest.raises(BagError, match="12 messages of type std_msgs/msg/String, not "
+                                       "sensor_msgs/msg/JointState, ignored"):
+        rig_samples(bag, damage=[])
+    assert RIG_TOPIC_TYPES[ENCODERS] == JOINT_STATE
+
+
+def test_rig_samples_ignore_and_count_messages_of_the_wrong_shape(tmp_path, capsys):
+    period_ns = 10**9 // RATE_HZ
+    messages = [(ENCODERS, joint_state(k * period_ns, joints=3 if k % 10 == 0 else 2),
+                 k * period_ns) for k in range(100)]
+    messages.append((ENCODERS, joint_state(100 * period_ns)[:20], 100 * period_ns))  # cut CDR
+    bag = write_bag(tmp_path / "shapes", messages, topics=[(ENCODERS, JOINT_STATE)])
+    damage = []
+    samples = rig_samples(bag, damage=damage)
+    assert len(samples["time_s"]) == 90
+    assert len(damage) == 2 and all(isinstance(p, ContentProblem) for p in damage)
+    assert f"{ENCODERS}: 10 messages with 3 positions, not 2, ignored" in damage
+    assert any(p.startswith(f"{ENCODERS}: 1 message not decodable as {JOINT_STATE}")
+               for p in damage)
+    assert report_damage("rigctl", damage) == EXIT_DAMAGED
+    err = capsys.readouterr().err
+    assert "recover" in err and "does not change them" in err and "repairs" not in err
+    # info decodes every message: the one that does not decode is not counted
+    damage = []
+    assert info(bag, damage=damage)["topics"][ENCODERS]["count"] == 100
+    assert len(damage) == 1 and isinstance(damage[0], ContentProblem)
+    assert "does not decode as sensor_msgs/msg/JointState" in damage[0]
+
+
+def test_the_rig_topic_types_are_the_contracts():
+    from rig_ros import contract
+    made_by = {contract.ENCODERS: contract.encoders_msg(0, 0, 0, 0, 0),
+               contract.BIT_LOAD: contract.wrench_msg(0, 0),
+               contract.TORQUE_COMMAND: contract.wrench_msg(0, 0),
+               contract.MOTOR_TORQUE: contract.wrench_msg(0, 0),
+               contract.CONTROLLER_STATE: contract.controller_state_msg(0, SimpleNamespace(
+                   surface=0.0, equivalent_nm=0.0, switching_nm=0.0, torque_nm=0.0, on=True)),
+               contract.BIT_ESTIMATE: contract.bit_estimate_msg(0, (0.0,) * 5)}
+    for name, msg in made_by.items():
+        module = type(msg).__module__.split(".")[0]  # e.g. sensor_msgs.msg._joint_state
+        assert RIG_TOPIC_TYPES[name] == f"{module}/msg/{type(msg).__name__}", name
+    assert set(RIG_TOPIC_TYPES) == set(made_by)
+
+
 def test_topic_table_counts_what_can_be_read(good_bag, layout, tmp_path):
     change, _, lost = cases(layout)["a chunk's body xored"]
     bag, _ = damaged_copy(good_bag, tmp_path, change)
@@ -388,4 +453,3 @@ def test_topic_table_counts_what_can_be_read(good_bag, layout, tmp_path):
     table = topic_table(bag, damage=damage)
     expected = layout["total"] - sum(layout["chunks"][i]["messages"] for i in lost)
     assert sum(count for _, _, count in table.values()) == expected and damage
-    assert Path(bag).is_dir()
