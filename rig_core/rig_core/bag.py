@@ -760,6 +760,10 @@ class FileStream:
                     self._register(record)
                 elif isinstance(record, Metadata):
                     self.metadata[record.name] = dict(record.metadata)
+                    # no CRC covers a metadata record; text holds no NUL, zeroed bytes do
+                    if "\x00" in record.name + "".join(k + v for k, v in record.metadata.items()):
+                        self.problems.append(f"{name}: its metadata record {record.name!r} (at "
+                                             f"byte {pos}) is damaged (NUL bytes in its text)")
                 elif isinstance(record, DataEnd):
                     found.data_end_found = True
                     break

@@ -90,7 +90,7 @@ def good_bag(tmp_path_factory):
 @pytest.fixture(scope="module")
 def layout(good_bag):
     """Where things are in the undamaged file: its chunks (offset, length, message index
-    length, message count), its summary and footer."""
+    length, message count), its summary and footer, the rosbag2 metadata record."""
     path = good_bag / "good_bag_0.mcap"
     data = path.read_bytes()
     with open(path, "rb") as f:
@@ -106,8 +106,10 @@ def layout(good_bag):
                                        for r in breakup_chunk(chunk, validate_crc=True))})
     total = sum(c["messages"] for c in chunks)
     assert len(chunks) >= 6 and total == 2 * SECONDS * RATE_HZ
+    records = {index.name: index for index in summary.metadata_indexes}
     return {"size": len(data), "chunks": chunks, "footer": footer_at,
-            "summary": footer.summary_start, "total": total}
+            "summary": footer.summary_start, "total": total,
+            "rosbag2 record": (records["rosbag2"].offset, records["rosbag2"].length)}
 
 
 # -- damage: each returns the indexes of the chunks it loses (from the undamaged layout)
@@ -166,6 +168,7 @@ def cases(layout):
         "two chunks": (zero(spanning[0], spanning[1] - spanning[0]), None, {3, 4}),
         "a message index zeroed": (zero(after_middle, middle["index_length"]), None, set()),
         "a message index entry": (xor(after_middle + 9 + 6 + 8, 2), None, set()),
+        "the rosbag2 record zeroed": (zero(sum(layout["rosbag2 record"]) - 100, 64), None, set()),
         "the summary": (xor(layout["summary"] + 40, 64), None, set()),
         "the footer": (xor(layout["footer"] + 9, 8), None, set()),
         "the end magic": (zero(size - 8, 8), None, set()),
@@ -186,7 +189,7 @@ def cases(layout):
 CASES = ["magic", "header and run record", "a chunk's length field",
          "a chunk's length field zeroed", "a chunk's opcode and length", "a chunk's body zeroed",
          "a chunk's body xored", "xored at 60 %", "two chunks", "a message index zeroed",
-         "a message index entry", "the summary", "the footer", "the end magic",
+         "a message index entry", "the rosbag2 record zeroed", "the summary", "the footer", "the end magic",
          "cut inside the magic", "cut in the first 1000 bytes", "cut in a chunk",
          "cut after a chunk", "cut in the summary", "cut in the footer",
          "no summary, a chunk's length field", "no summary, a chunk's body"]
