@@ -429,8 +429,10 @@ def _parse(buf, pos, end):
 
 
 def _unpack_chunk(chunk):
-    """The records of a chunk, and {channel id: [(log time, offset)]} of its messages
-    (what its message index must say); _Bad unless it decompresses to its CRC."""
+    """The records of a chunk, {channel id: [(log time, offset)]} of its messages (what
+    its message index must say), and whether its header agrees with them (the span of
+    their log times, the size: fields no CRC covers); _Bad unless it decompresses to its
+    CRC."""
     if chunk.uncompressed_size > _MAX_CHUNK_BYTES:
         raise _Bad(f"a chunk of {chunk.uncompressed_size} bytes uncompressed", chunk)
     if chunk.uncompressed_size == 0:  # (writers write no empty chunk: zeroed bytes parse so)
@@ -463,7 +465,11 @@ def _unpack_chunk(chunk):
     except Exception as exc:  # noqa: BLE001 - (the CRC matched: a writer's error)
         raise _Bad(f"a chunk whose records are unreadable ({type(exc).__name__}: {exc})",
                    chunk) from None
-    return records, index
+    log_times = [log_time for entries in index.values() for log_time, _ in entries]
+    span = (min(log_times), max(log_times)) if log_times else (0, 0)
+    header_agrees = (size == chunk.uncompressed_size
+                     and (chunk.message_start_time, chunk.message_end_time) == span)
+    return records, index, header_agrees
 
 
 def _chunk_framed_by_length(buf, pos, end, _indexed):
@@ -504,8 +510,8 @@ def _chunk_framed_by_index(buf, pos, end, indexed):
 
 
 def _read_chunk(buf, pos, end, indexed):
-    """(chunk, records, message index, end offset, how) of the chunk at ``pos``, checked
-    by its CRC: framed by its length field, else by its own data length (a damaged
+    """(chunk, records, message index, end offset, how, header agrees) of the chunk at
+    ``pos`` (see _unpack_chunk), checked by its CRC: framed by its length field, else by its own data length (a damaged
     length field), else by the summary's chunk index ``indexed`` (if any). ``how`` is
     None when it was framed as written, else a phrase saying how it was read."""
     framings = [(_chunk_framed_by_length, None),
@@ -519,8 +525,8 @@ def _read_chunk(buf, pos, end, indexed):
             if how is not None and chunk.uncompressed_crc == 0:
                 # framed otherwise than written: only its CRC can show it is a chunk
                 raise _Bad("a chunk without a CRC, and its length field is damaged", chunk)
-            records, index = _unpack_chunk(chunk)
-            return chunk, records, index, chunk_end, how
+            records, index, header_agrees = _unpack_chunk(chunk)
+            return chunk, records, index, chunk_end, how, header_agrees
         except _Bad as bad:
             failures.append(bad)
     # why as framed by its length field; the header of any framing that found one
@@ -714,8 +720,8 @@ class FileStream:
         while pos < end:
             try:
                 if buf[pos] == Opcode.CHUNK or pos in indexed:
-                    record, inner, index, next_pos, how = _read_chunk(buf, pos, end,
-                                                                      indexed.get(pos))
+                    record, inner, index, next_pos, how, header_agrees = _read_chunk(
+                        buf, pos, end, indexed.get(pos))
                 else:
                     record, next_pos = _parse(buf, pos, end)
             except _Bad as bad:
@@ -736,6 +742,10 @@ class FileStream:
                 if how is not None:
                     self.problems.append(f"{name}: the chunk at byte {pos} has a damaged opcode "
                                          f"or length field; it is intact and was read {how}")
+                elif not header_agrees:
+                    self.problems.append(f"{name}: the chunk at byte {pos} has damaged header "
+                                         "fields (its log times or size, which no CRC covers); "
+                                         "its data is intact and was read")
                 follows = _ChunkRead(pos, index)
                 found.chunks.append(follows)
                 for inner_record in inner:

@@ -161,6 +161,7 @@ def cases(layout):
         "a chunk's length field": (overwrite(second["start"] + 1, b"\xff" * 8), None, set()),
         "a chunk's length field zeroed": (zero(second["start"] + 1, 8), None, set()),
         "a chunk's opcode and length": (xor(second["start"], 9), None, set()),
+        "a chunk's log times": (xor(second["start"] + 9 + 4, 8), None, set()),
         "a chunk's body zeroed": (zero(body, 64), None, {len(chunks) // 2}),
         "a chunk's body xored": (xor(body, 64), None, {len(chunks) // 2}),
         "xored at 60 %": (xor(at_60_percent, 64), None,
@@ -187,7 +188,8 @@ def cases(layout):
 
 
 CASES = ["magic", "header and run record", "a chunk's length field",
-         "a chunk's length field zeroed", "a chunk's opcode and length", "a chunk's body zeroed",
+         "a chunk's length field zeroed", "a chunk's opcode and length", "a chunk's log times",
+         "a chunk's body zeroed",
          "a chunk's body xored", "xored at 60 %", "two chunks", "a message index zeroed",
          "a message index entry", "the rosbag2 record zeroed", "the summary", "the footer", "the end magic",
          "cut inside the magic", "cut in the first 1000 bytes", "cut in a chunk",
