@@ -10,24 +10,23 @@ import math
 import numpy as np
 
 
+def _beyond(value, limit, what, unit, key):
+    if not math.isfinite(value):
+        return f"a non-finite {what} ({value})"
+    if abs(value) > limit:
+        return f"a {what} of {value:g} {unit}, beyond {key} = {limit:g} {unit}"
+    return None
+
+
 def speed_problem(speed_rad_s, limits):
     """What is wrong with a speed, or None. ``limits``: LimitsParams."""
-    if not math.isfinite(speed_rad_s):
-        return f"a non-finite speed ({speed_rad_s})"
-    if abs(speed_rad_s) > limits.max_speed_rad_s:
-        return (f"a speed of {speed_rad_s:g} rad/s, beyond limits.max_speed_rad_s = "
-                f"{limits.max_speed_rad_s:g} rad/s")
-    return None
+    return _beyond(speed_rad_s, limits.max_speed_rad_s, "speed", "rad/s",
+                   "limits.max_speed_rad_s")
 
 
 def torque_problem(torque_nm, limits):
     """What is wrong with a torque, or None."""
-    if not math.isfinite(torque_nm):
-        return f"a non-finite torque ({torque_nm})"
-    if abs(torque_nm) > limits.max_torque_nm:
-        return (f"a torque of {torque_nm:g} N m, beyond limits.max_torque_nm = "
-                f"{limits.max_torque_nm:g} N m")
-    return None
+    return _beyond(torque_nm, limits.max_torque_nm, "torque", "N m", "limits.max_torque_nm")
 
 
 # Columns of a run checked against the limits, as the graph's readers check them:

@@ -7,7 +7,6 @@ what we read must be exactly the rest, and at least what mcap's own readers give
 """
 
 import io
-import shutil
 import subprocess
 from types import SimpleNamespace
 
@@ -21,6 +20,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from helpers import renamed_bag_copy
 from rig_bag.msgdefs import complete_definition
 from rig_core import cli
 from rig_core.bag import (EXIT_DAMAGED, RIG_TOPIC_TYPES, BagError, BagWriter, ContentProblem,
@@ -198,12 +198,7 @@ CASES = ["magic", "header and run record", "a chunk's length field",
 
 
 def damaged_copy(good_bag, tmp_path, change=None, cut=None):
-    bag = tmp_path / "damaged_bag"
-    shutil.copytree(good_bag, bag)
-    mcap = bag / "damaged_bag_0.mcap"
-    (bag / "good_bag_0.mcap").rename(mcap)
-    meta = bag / "metadata.yaml"
-    meta.write_text(meta.read_text().replace("good_bag_0.mcap", "damaged_bag_0.mcap"))
+    bag, mcap = renamed_bag_copy(good_bag, tmp_path)
     data = bytearray(mcap.read_bytes())
     if change:
         change(data)

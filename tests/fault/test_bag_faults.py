@@ -18,6 +18,7 @@ from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
 from graph_helpers import new_domain_id, run_rig, start_rig
+from helpers import renamed_bag_copy
 from rig_bag.msgdefs import complete_definition
 from rig_bag.qos import to_dict
 from rig_core.bag import EXIT_DAMAGED, FLUSH_PERIOD_NS, BagWriter, TopicInfo, iter_raw
@@ -54,12 +55,7 @@ def good_bag(tmp_path_factory):
 
 
 def damaged_copy(good_bag, tmp_path, damage):
-    bag = tmp_path / "damaged_bag"
-    shutil.copytree(good_bag, bag)
-    mcap = bag / "damaged_bag_0.mcap"
-    (bag / "good_bag_0.mcap").rename(mcap)
-    meta = bag / "metadata.yaml"
-    meta.write_text(meta.read_text().replace("good_bag_0.mcap", "damaged_bag_0.mcap"))
+    bag, mcap = renamed_bag_copy(good_bag, tmp_path)
     damage(mcap)
     return bag, mcap
 
