@@ -102,8 +102,17 @@ def start_rig(tmp_path, env, *args):
     out_dir = tmp_path / "run"
     process = subprocess.Popen([str(ROOT / "scripts" / "run_rig.sh"), *map(str, args), "--json",
                                 "--out", str(out_dir), "--timeout", "200"],
-                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=default_sigint)
     return GraphRun(out_dir, process)
+
+
+def default_sigint():
+    """SIGINT back to its default in the child: a shell cannot trap a signal that was
+    ignored when it started, and a test suite started in the background of a script
+    (`make test &`) hands every child SIGINT ignored, so the Ctrl-C tests would test
+    nothing."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def run_rig(tmp_path, env, *args, timeout=240):
