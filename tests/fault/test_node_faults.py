@@ -24,6 +24,9 @@ FAR_STAMP_NS = 10_000 * 10**9  # far after any run: bad input must not meet real
 # open-loop phase, where a restarted controller's fresh integrals change nothing
 LATE_ON = ("--set", "controller.on_intervals_s=[[50.0, .inf]]")
 EARLY_ON = ("--set", "controller.on_intervals_s=[[1.0, .inf]]")
+# A lockstep run long enough to meet input injected once it runs (a 60 s fig8a is over
+# in ~1.2 s at RTF 50; discovery of a new node alone takes ~1 s)
+LONG = ("--duration", "300")
 # the controller of issue 7 as well: its observer waits for motor torques, and a stray
 # sample must not disturb its predictions or its estimate
 ISSUE7_CONTROLLER = ("--set", "controller.mode=predictive",
@@ -94,7 +97,7 @@ def test_input_from_a_writer_outside_the_run_is_rejected_and_fails_the_run(tmp_p
     and plausible ones on the run's sample instants alike: each node takes its topics
     only from the run's writer, so they change nothing; they are counted per topic,
     an error on /diagnostics, and the run exits 3 naming them."""
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *controller)
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LONG, *controller)
     injector = Injector(int(ros_env["ROS_DOMAIN_ID"]))
     try:
         assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
@@ -125,7 +128,7 @@ def test_input_from_a_writer_outside_the_run_is_rejected_and_fails_the_run(tmp_p
     values = {kv.key: kv.value for kv in injector.statuses["/rig_sim_node"].values}
     assert values["rejected writer /rig/motor_torque"] == "4"
     assert run.metrics["partial"] is True
-    reference, _ = offline(tmp_path, "fig8a", *controller)
+    reference, _ = offline(tmp_path, "fig8a", *LONG, *controller)
     assert_same_samples(run.samples, reference, tolerance=1e-12)  # and nothing changed
 
 
@@ -133,7 +136,7 @@ def test_a_second_writer_of_the_runs_node_is_rejected(tmp_path, ros_env):
     """Another process whose node has the plant's name (another run's rig_sim_node on
     this domain): its samples are held while ours is alive, then rejected; the run
     fails naming it, and its samples changed nothing."""
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a")
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LONG)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
     impostor = rclpy.create_node("rig_sim_node", context=context)
@@ -154,7 +157,7 @@ def test_a_second_writer_of_the_runs_node_is_rejected(tmp_path, ros_env):
             "alive beside its own") in run.stderr
     assert "a second writer of /rig_sim_node is alive" in run.log("smc_controller_node")
     assert "/rig_sim_node (twice" in run.stderr  # the monitor saw two nodes of that name
-    reference, _ = offline(tmp_path, "fig8a")
+    reference, _ = offline(tmp_path, "fig8a", *LONG)
     assert_same_samples(run.samples, reference, tolerance=1e-12)
 
 
@@ -209,9 +212,7 @@ def test_a_reader_joining_mid_run_gets_repeats_that_change_nothing(tmp_path, ros
     """A new reader of /rig/encoders mid-run (a recorder started late) makes the
     simulator publish again the samples whose torques have not come: the controller
     has answered some of them already, and answers those again with the same command."""
-    # 300 s simulated: long enough to join it 1 s in (RTF 20-50)
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", "--duration", "300", *EARLY_ON,
-                    *ISSUE7_CONTROLLER)
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LONG, *EARLY_ON, *ISSUE7_CONTROLLER)
     injector = Injector(int(ros_env["ROS_DOMAIN_ID"]))
     try:
         assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
@@ -225,7 +226,7 @@ def test_a_reader_joining_mid_run_gets_repeats_that_change_nothing(tmp_path, ros
     assert "a new reader of /rig/encoders: publishing again" in run.log("rig_sim_node")
     controller = {kv.key: kv.value for kv in injector.statuses["/smc_controller_node"].values}
     assert int(controller["samples_repeated"]) >= 1
-    reference, _ = offline(tmp_path, "fig8a", "--duration", "300", *EARLY_ON, *ISSUE7_CONTROLLER)
+    reference, _ = offline(tmp_path, "fig8a", *LONG, *EARLY_ON, *ISSUE7_CONTROLLER)
     assert_same_samples(run.samples, reference, tolerance=1e-12)
 
 

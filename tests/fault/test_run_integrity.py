@@ -31,6 +31,7 @@ def domain_of(run):
 
 # A lockstep run long enough to freeze a node in it (fig8a's 60 s take ~1.2 s at RTF 50)
 LONG_LOCKSTEP = ("--duration", "600")
+FROZEN_CONTROLLER_RUN = ("--duration", "100")
 
 
 def problems(run):
@@ -119,7 +120,9 @@ def test_a_controller_frozen_7_s_in_lockstep_is_whole_or_named(tmp_path, ros_env
     dead and drop what they held for it. The run resumes, or fails naming what is
     missing; it never reports a short run as whole (before: 255 commands missing,
     exit 0)."""
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LONG_LOCKSTEP)
+    # 100 s: under way 0.5 s in; after the freeze the run goes on at a crawl (measured:
+    # 600 s took 200 s), so no longer
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *FROZEN_CONTROLLER_RUN)
     wait_until_running(run)
     time.sleep(0.5)
     freeze(run.pid_of("smc_controller_node"), 7.0)
@@ -128,7 +131,7 @@ def test_a_controller_frozen_7_s_in_lockstep_is_whole_or_named(tmp_path, ros_env
         problems(run) if (run.out_dir / "integrity.json").exists() else []))
     assert code in (0, 1, 3), run.stderr
     if code == 0:
-        reference, _ = offline(tmp_path, "fig8a", *LONG_LOCKSTEP)
+        reference, _ = offline(tmp_path, "fig8a", *FROZEN_CONTROLLER_RUN)
         assert_same_samples(run.samples, reference, tolerance=1e-12)
     else:
         assert "run_rig.sh: failed" in run.stderr or "is missing" in run.stderr

@@ -51,7 +51,7 @@ def call_enable(domain_env, on, timeout_s=60.0):
 
 def test_enable_service_switches_the_controller_at_the_next_sample(tmp_path, ros_env):
     # fig3's schedule never switches on; the service does, mid-run.
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--duration", "200")
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--duration", "600")  # (RTF ~50)
     assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=60)
     time.sleep(0.5)
     response = call_enable(ros_env, True)
