@@ -172,7 +172,10 @@ def test_a_killed_node_is_restarted_and_the_lockstep_run_resumes(tmp_path, ros_e
                                                                  resumed, controller):
     run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LATE_ON, *controller, "--respawn")
     assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
-    time.sleep(0.5)
+    # early in sim time (RTF 25-50: 0.1 s is 2.5-5 s): the restarted observer then has
+    # until the SMC comes on at 50 s to forget its start from rest (killed 12 s in, its
+    # torques were still 4e-6 N m off at 50 s)
+    time.sleep(0.1)
     pid = run.pid_of(node)
     os.kill(pid, signal.SIGKILL)
     # 3: what the killed node had sent and not yet delivered to the monitor died with
