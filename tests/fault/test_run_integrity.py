@@ -120,8 +120,8 @@ def test_a_controller_frozen_7_s_in_lockstep_is_whole_or_named(tmp_path, ros_env
     dead and drop what they held for it. The run resumes, or fails naming what is
     missing; it never reports a short run as whole (before: 255 commands missing,
     exit 0)."""
-    # 100 s: under way 0.5 s in; after the freeze the run goes on at a crawl (measured:
-    # 600 s took 200 s), so no longer
+    # 100 s: under way 0.5 s in. (The test takes ~200 s although the run takes ~12 s:
+    # where the rest goes is not found yet.)
     run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *FROZEN_CONTROLLER_RUN)
     wait_until_running(run)
     time.sleep(0.5)
