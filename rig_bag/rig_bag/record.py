@@ -19,7 +19,6 @@ import argparse
 import importlib
 import json
 import signal
-import struct
 import sys
 import time
 
@@ -42,8 +41,6 @@ from .stamp_order import StampOrder
 
 DISCOVERY_PERIOD_S = 0.1
 DIAGNOSTICS_PERIOD_S = 1.0  # wall s between /diagnostics messages
-# CDR: a 4-byte encapsulation header, then a leading std_msgs/Header's stamp.
-STAMP = struct.Struct("<iI")
 # --log-time stamp: a message is written at the latest once it is this much sim time
 # behind the newest stamp (a topic that stopped must not hold the others in memory:
 # at h = 1 ms, 30 s are ~200,000 messages, ~20 MB; a lagging topic is seconds behind).
@@ -186,13 +183,15 @@ class Recorder(Node):
         self.clock_started = True
 
     def record(self, topic, data):
+        # the leading stamp (header.stamp, or /clock's value), read once per message
+        stamp = contract.raw_stamp(data) if self.recorded[topic] or topic == contract.CLOCK \
+            else None
         stamps = self.stamps.get(topic)
         if stamps is not None:  # (written now, or held and written at the latest at close)
             if self.order is not None or self.clock_started:
-                stamps.add(contract.raw_stamp(data))
+                stamps.add(stamp)
         if self.order is not None:
-            self.order.add(topic, data, contract.raw_stamp(data)
-                           if topic in contract.STAMPED_TOPICS else None)
+            self.order.add(topic, data, stamp if topic in contract.STAMPED_TOPICS else None)
             for message in self.order.ready():
                 self.writer.write(*message)
             return
@@ -201,11 +200,8 @@ class Recorder(Node):
             return
         # ROS time is the system clock unless sim time (time_ns costs 20x less)
         now = self.get_clock().now().nanoseconds if self.args.use_sim_time else time.time_ns()
-        publish_time = now
-        if self.recorded[topic] and len(data) >= 12:
-            sec, nanosec = STAMP.unpack_from(data, 4)
-            publish_time = sec * 1_000_000_000 + nanosec
-        self.writer.write(topic, data, now, publish_time)
+        self.writer.write(topic, data, now,
+                          stamp if self.recorded[topic] and stamp is not None else now)
 
     def run(self):
         while self.inbox.ok() and not self.stopping:
