@@ -83,6 +83,25 @@ class GraphRun:
                 pass
         return None
 
+    def stop(self, node, pid=None):
+        """SIGSTOP this run's ``node`` (or the process ``pid``, named ``node``) and
+        return its PID once the kernel shows it stopped (state T), so that what a test
+        does next happens with it frozen."""
+        pid = self.pid_of(node) if pid is None else pid
+        assert pid is not None, f"{node} had ended (or not started) before it could be frozen"
+        os.kill(pid, signal.SIGSTOP)
+        deadline = time.monotonic() + 10
+        while process_state(pid) not in ("T", None) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert process_state(pid) == "T", f"{node} (PID {pid}) is not stopped"
+        return pid
+
+    def freeze(self, node, seconds, pid=None):
+        """``node`` stopped for ``seconds`` of wall time, then continued."""
+        pid = self.stop(node, pid)
+        time.sleep(seconds)
+        os.kill(pid, signal.SIGCONT)
+
     def wait_for_log(self, node, text, timeout=60):
         """True once the node's log holds ``text``; False after ``timeout`` s or as soon
         as run_rig.sh has ended without it (its stderr is then in self.stderr)."""
@@ -96,6 +115,15 @@ class GraphRun:
                 return path.exists() and text in path.read_text()
             time.sleep(0.1)
         return False
+
+
+def process_state(pid):
+    """The kernel's one-letter state of process ``pid`` (R, S, T, ...), None once gone."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rpartition(")")[2].split()[0]
+    except OSError:
+        return None
 
 
 def start_rig(tmp_path, env, *args):

@@ -3,7 +3,6 @@ list as a test: an early end, two runs on one domain, stray writers, frozen
 observers and nodes, orphans when run_rig.sh dies, and a loaded machine."""
 
 import json
-import os
 import re
 import signal
 import subprocess
@@ -42,13 +41,6 @@ def wait_until_running(run, mode="lockstep", timeout=90):
     assert run.wait_for_log("rig_sim_node", f"{mode} run:", timeout=timeout), run.out_dir
 
 
-def freeze(pid, seconds):
-    assert pid is not None, "the node had ended before it could be frozen"
-    os.kill(pid, signal.SIGSTOP)
-    time.sleep(seconds)
-    os.kill(pid, signal.SIGCONT)
-
-
 # -- 1. the plant owns the end of a run; the check compares what went where ----------
 
 def test_a_realtime_run_whose_simulator_stalls_2_s_runs_to_its_end(tmp_path, ros_env):
@@ -57,7 +49,7 @@ def test_a_realtime_run_whose_simulator_stalls_2_s_runs_to_its_end(tmp_path, ros
     run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--realtime", "--duration", "8")
     wait_until_running(run, "realtime")
     time.sleep(2.0)
-    freeze(run.pid_of("rig_sim_node"), 2.0)
+    run.freeze("rig_sim_node", 2.0)
     assert run.wait() == 0, run.stderr
     assert run.metrics["samples_received"] == run.metrics["samples_expected"] == 801
     assert run.metrics["partial"] is False
@@ -89,7 +81,7 @@ def test_an_observer_frozen_3_s_in_realtime_costs_the_loop_nothing(tmp_path, ros
     time.sleep(3.0)
     pid = run.pid_of("rig_monitor") if observer == "rig_monitor" else int(subprocess.run(
         ["pgrep", "-f", f"rig_bag/record.*{bag}"], capture_output=True, text=True).stdout.split()[0])
-    freeze(pid, 3.0)
+    run.freeze(observer, 3.0, pid)
     code = run.wait()
     found = problems(run)
     print(f"\n{observer} frozen 3 s: exit {code}; " + "; ".join(found))
@@ -109,7 +101,7 @@ def test_a_monitor_frozen_4_s_in_lockstep_delays_the_run_and_loses_nothing(tmp_p
     run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LONG_LOCKSTEP)
     wait_until_running(run)
     time.sleep(0.5)
-    freeze(run.pid_of("rig_monitor"), 4.0)
+    run.freeze("rig_monitor", 4.0)
     assert run.wait() == 0, run.stderr
     reference, _ = offline(tmp_path, "fig8a", *LONG_LOCKSTEP)
     assert_same_samples(run.samples, reference, tolerance=1e-12)
@@ -125,7 +117,7 @@ def test_a_controller_frozen_7_s_in_lockstep_is_whole_or_named(tmp_path, ros_env
     run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *FROZEN_CONTROLLER_RUN)
     wait_until_running(run)
     time.sleep(0.5)
-    freeze(run.pid_of("smc_controller_node"), 7.0)
+    run.freeze("smc_controller_node", 7.0)
     code = run.wait()
     print(f"\ncontroller frozen 7 s: exit {code}; " + "; ".join(
         problems(run) if (run.out_dir / "integrity.json").exists() else []))

@@ -56,10 +56,12 @@ def test_the_simulator_never_steps_on_stale_input(tmp_path, ros_env):
     run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", "--duration", "600")
     assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=60), run.log("rig_sim_node")
     time.sleep(0.5)
-    actuator = run.pid_of("actuator_node")
-    os.kill(actuator, signal.SIGSTOP)
-    time.sleep(3.5)  # > the simulator's patience (2 s)
+    actuator = run.stop("actuator_node")
+    # frozen until the simulator has said what it waits for (after its patience, 2 s
+    # of wall time: on a busy machine it may itself get the CPU later than that)
+    said = run.wait_for_log("rig_sim_node", "waiting for /rig/motor_torque stamped", timeout=60)
     os.kill(actuator, signal.SIGCONT)
+    assert said, run.log("rig_sim_node")
     assert run.wait() == 0, run.stderr
     log = run.log("rig_sim_node")
     assert log.count("waiting for /rig/motor_torque stamped") == 1, log
