@@ -126,10 +126,12 @@ def process_state(pid):
         return None
 
 
-def start_rig(tmp_path, env, *args):
+def start_rig(tmp_path, env, *args, timeout_s=200):
+    """run_rig.sh with ``args`` in the background (--json, given up after
+    ``timeout_s`` wall seconds)."""
     out_dir = tmp_path / "run"
     process = subprocess.Popen([str(ROOT / "scripts" / "run_rig.sh"), *map(str, args), "--json",
-                                "--out", str(out_dir), "--timeout", "200"],
+                                "--out", str(out_dir), "--timeout", str(timeout_s)],
                                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                preexec_fn=default_sigint)
     return GraphRun(out_dir, process)
