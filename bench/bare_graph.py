@@ -45,6 +45,8 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
+from rig_core import topics
+
 HERE = Path(__file__).resolve()
 ROLES = ("monitor", "converter", "controller", "sim")  # run_rig.sh's start order
 DURATION_S = 60.0
@@ -54,8 +56,7 @@ MAX_LEAD_SAMPLES = 50   # rig_sim_node's setting
 OPEN_LOOP_NM = 39.57    # controller.open_loop_torque_nm of fig8a
 POLL_PERIOD_S = 0.005   # rig_monitor's poll_period_s
 # run_rig.sh's readers for the sim plant, no observer, no recorder
-READERS = ("/rig/encoders=2,/rig/torque_command=2,/rig/motor_torque=2,/rig/bit_load=0,"
-           "/rig/controller_state=0,/clock=0,/rig/bit_estimate=0")
+READERS = topics.setting(topics.run_graph("sim", "lockstep")["readers"])
 LOOP_START, LOOP_DONE = "lockstep run:", "lockstep run done"  # the sim's log lines
 
 

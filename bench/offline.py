@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rig_core import scenarios, simulate
-from rig_core.sweep import sweep
+from rig_core.study import scenarios, simulate
+from rig_core.study.sweep import sweep
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from scipy_loop import simulate_scipy  # noqa: E402
@@ -57,7 +57,7 @@ def max_error(samples, truth):
 
 def no_jit_rtf():
     """Real-time factor of the same kernels run as plain Python (RIG_CORE_NO_JIT=1)."""
-    code = ("import time; from rig_core import scenarios, simulate; "
+    code = ("import time; from rig_core.study import scenarios, simulate; "
             f"_, p = scenarios.resolve('{SCENARIO}', duration_s={NO_JIT_DURATION_S}); "
             "t = time.perf_counter(); simulate.simulate(p); print(time.perf_counter() - t)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,

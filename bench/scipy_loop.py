@@ -77,14 +77,14 @@ def simulate_scipy(params, duration_s=None, rtol=1e-10, atol=1e-12, method="DOP8
             return co.open_loop_torque_nm
         x1, x2, x3 = u[2], u[0] - u[1], u[3]
         e, r = x1 - co.omega_d, x1 - x3
-        s = e + co.lam * ints[0] + co.lam * ints[1]
+        s = e + co.lambda_ * ints[0] + co.lambda_ * ints[1]
         T_eq = ((co.c_d_hat + co.c_t_hat) * x1 - co.c_d_hat * x3 + co.k_d_hat * x2
-                - co.J_t_hat * co.lam * e - co.J_t_hat * co.lam * r)
+                - co.J_t_hat * co.lambda_ * e - co.J_t_hat * co.lambda_ * r)
         gains = [co.eps_cd * abs(r), co.eps_ct * abs(x1), co.eps_kd * abs(x2),
-                 co.eps_Jt * co.lam * abs(e), co.eps_Jt * co.lam * abs(r)]
+                 co.eps_Jt * co.lambda_ * abs(e), co.eps_Jt * co.lambda_ * abs(r)]
         T_sw = -sum(g * s / (abs(s) + co.delta1 * math.exp(-co.delta2 * ints[2 + i]))
                     for i, g in enumerate(gains)) - co.kappa * s
-        integrands = [e, r, abs(r), abs(x1), abs(x2), co.lam * abs(e), co.lam * abs(r)]
+        integrands = [e, r, abs(r), abs(x1), abs(x2), co.lambda_ * abs(e), co.lambda_ * abs(r)]
         ints = [a + b * h for a, b in zip(ints, integrands)]
         return T_eq + T_sw
 

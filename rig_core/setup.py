@@ -22,6 +22,7 @@ setup(
     entry_points={
         "console_scripts": [
             "rigctl = rig_core.cli:main",
+            "rig_topics = rig_core.topics:main",
         ],
     },
 )

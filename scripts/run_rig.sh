@@ -22,8 +22,9 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
   --rt-priority N   realtime: run the converter, simulator and controller with
                     SCHED_FIFO priorities N+2, N+1, N (default 50; 0 = normal
                     scheduling). Needs root or CAP_SYS_NICE, else normal with a notice
-  --bag DIR         record every /rig topic, /clock and the controller's internals into
-                    a rosbag2 (MCAP) bag DIR, described by its scenario and parameters
+  --bag DIR         record every rig topic, the simulated clock and the controller's
+                    internals into a rosbag2 (MCAP) bag DIR, described by its scenario
+                    and parameters
   --plant sim|daq   sim (default): rig_sim_node and actuator_node; daq: daq_bridge_node
                     in their place (the real rig through NI-DAQmx, or the core's model as
                     mock hardware, as its DAQ config says); nothing else changes
@@ -254,26 +255,24 @@ respawnable() { [ $respawn = 1 ] && { [ "$1" = smc_controller_node ] || [ "$1" =
 # /rig/bit_estimate.
 observer=0
 grep -q "controller.bit_speed_source: observer" "$run_dir/params.yaml" && observer=1
-# Readers each topic must have before its publisher starts: its consumer in the loop,
-# rig_monitor, the recorder. No node of the loop reads /clock (none runs on sim time:
-# they compute from stamps); the recorder does, with --bag in lockstep, twice: its sim
-# time (rclpy's best-effort reader) and what it records (waiting for the first alone,
-# the simulator lost the first samples' /clock to the second).
-observers=1
+# The graph's topics (rig_core.topics, their one home): readers each topic must have
+# before its writer starts, the one writer each is taken from, the run's nodes, and
+# what the recorder records.
+graph_args=(--plant "$plant" --mode "$mode")
+[ -n "$bag" ] && graph_args+=(--recorder)
+[ $observer = 1 ] && graph_args+=(--bit-observer)
+graph=$(ros2 run rig_core rig_topics "${graph_args[@]}") || die "rig_topics failed"
+eval "$graph"  # readers, writers, run_nodes, recorded_topics
 if [ -n "$bag" ]; then
-  observers=2
   revision=$(git -C "$root" describe --always --dirty 2>/dev/null || echo unknown)
-  topics=(/rig/encoders /rig/bit_load /rig/torque_command /rig/motor_torque
-          /rig/controller_state)
-  [ "$plant" = daq ] && topics+=(/diagnostics)  # the bridge's watchdog and limits
-  [ $observer = 1 ] && topics+=(/rig/bit_estimate)
+  read -r -a topics <<<"$recorded_topics"
   record_args=(-o "$bag" --custom "scenario=$scenario" --custom "time_mode=$mode"
                --custom "revision=$revision" --custom-file "parameters=$run_dir/params.yaml"
                --report "$run_dir/recorder.report.json")
   # realtime: an observer (see above); lockstep: lossless, it may only slow the run
   [ "$mode" = realtime ] && record_args+=(--best-effort)
   # lockstep: log times are sim time, so that a replay runs at the rig's own pace
-  [ "$mode" = lockstep ] && { topics+=(/clock); record_args+=(--use-sim-time --log-time stamp); }
+  [ "$mode" = lockstep ] && record_args+=(--use-sim-time --log-time stamp)
   record_args+=(--topics "${topics[@]}")
   [ $interrupted = 0 ] || exit 130
   recorder_prefix=()
@@ -283,20 +282,6 @@ if [ -n "$bag" ]; then
   pid[recorder]=$!
   order+=(recorder)
 fi
-# (the DAQ bridge is both the simulator and the converter: no node reads its motor
-# torque but the observers)
-in_loop=1; [ "$plant" = daq ] && in_loop=0
-readers="/rig/encoders=$((1 + observers)),/rig/torque_command=$((1 + observers))"
-readers+=",/rig/motor_torque=$((in_loop + observer + observers)),/rig/bit_load=$((observers - 1))"
-readers+=",/rig/controller_state=$((observers - 1)),/clock=$((2 * (observers - 1)))"
-readers+=",/rig/bit_estimate=$((observers - 1))"
-# Who may write each topic: a message from any other writer is rejected and counted.
-converter_node=actuator_node; [ "$plant" = daq ] && converter_node=daq_bridge_node
-writers="/rig/encoders=$plant_node,/rig/torque_command=smc_controller_node"
-writers+=",/rig/motor_torque=$converter_node,/clock=$plant_node"
-run_nodes="rig_monitor,smc_controller_node,$plant_node"
-[ "$plant" = sim ] && run_nodes+=",actuator_node"
-[ -n "$bag" ] && run_nodes+=",rig_bag_recorder"
 report() { echo "report_path:=$run_dir/$1.report.json"; }
 start rig_monitor rig_ros rig_monitor -p "scenario:=$scenario" \
   -p "metrics_path:=$run_dir/metrics.json" -p "samples_path:=$run_dir/samples.csv" \

@@ -21,7 +21,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
 from rig_core._jit import direct
-from rig_core.actuator import saturate
+from rig_core.model.converter import saturate
 from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox

@@ -4,8 +4,9 @@
 actuator_node:
   ros__parameters:
     time_mode: lockstep        # lockstep: delay by stamps (samples); realtime: by the ROS clock
-    expected_readers: "/rig/motor_torque=1"  # TOPIC=N,...: readers each published topic needs before
-                               # this node publishes on it (run_rig.sh counts its observers)
+    expected_readers: ""       # TOPIC=N,...: readers each published topic needs before
+                               # this node publishes on it; "" = its readers in the loop
+                               # (rig_core.topics; run_rig.sh counts the observers too)
     expected_writers: ""       # TOPIC=NODE,...: the only node each topic is taken from; any
                                # other writer's messages are rejected (run_rig.sh sets it;
                                # "" = any writer)

@@ -7,8 +7,9 @@ daq_bridge_node:
     time_mode: lockstep        # lockstep (model backend only): owns time like rig_sim_node;
                                # realtime: paced by the hardware's sample clock
     daq_config: ""             # the DAQ config file; "" = this package's config/daq.yaml
-    expected_readers: "/rig/encoders=1"  # TOPIC=N,...: readers each published topic needs before
-                               # this node publishes on it (run_rig.sh counts its observers)
+    expected_readers: ""       # TOPIC=N,...: readers each published topic needs before
+                               # this node publishes on it; "" = its readers in the loop
+                               # (rig_core.topics; run_rig.sh counts the observers too)
     expected_writers: ""       # TOPIC=NODE,...: the only node each topic is taken from; any
                                # other writer's messages are rejected (run_rig.sh sets it;
                                # "" = any writer)

@@ -18,9 +18,9 @@ import math
 import time
 from typing import NamedTuple, Optional
 
-from rig_core.actuator import converter_output, converter_step, new_delay_line
-from rig_core.plant import plant_step, rest_state, torque_on_bit
-from rig_core.sensors import (Instruments, counts_to_angle_rad, linear, new_angle_history,
+from rig_core.model.converter import converter_output, converter_step, new_delay_line
+from rig_core.model.plant import plant_step, rest_state, torque_on_bit
+from rig_core.model.sensors import (Instruments, counts_to_angle_rad, linear, new_angle_history,
                               window_velocity)
 
 
@@ -52,7 +52,7 @@ class ModelBackend:
     written each sample enters the line), floored and capped. That is the offline
     simulator's loop, so a lockstep run gives its samples exactly. realtime=True paces
     read() on the wall clock, like a hardware sample clock. The samples are what the
-    instruments read (rig_core.sensors, sensors.model: exact, or the DAQ's counts).
+    instruments read (rig_core.model.sensors, sensors.model: exact, or the DAQ's counts).
     """
 
     name = "model"
@@ -135,7 +135,7 @@ class NidaqmxBackend:
     which adds no sample of latency (the converter's own 0.4 s dwarfs the write).
     Counters count in ticks (X4: 4 per pulse); angles and the velocity (the difference
     of angles ``velocity_window_samples`` periods apart, sensors.velocity_window_samples)
-    are computed here with rig_core.sensors, so that the model's sensor model and the
+    are computed here with rig_core.model.sensors, so that the model's sensor model and the
     rig agree on them.
     """
 

@@ -7,44 +7,23 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
-from rig_core.params import ParameterError, yaml_problem
-from rig_core.sensors import EDGES_PER_PULSE, counts_per_revolution
+from rig_core.model.sensors import EDGES_PER_PULSE, counts_per_revolution
+from rig_core.params import ParameterError, package_config, read_yaml
+from rig_core.params.fields import (NO_UNIT, TEXT, WHOLE, build, convert, one_of, positive,
+                                    setting, unknown)
 
 BACKENDS = ("model", "nidaqmx")
 TERMINALS = ("DEFAULT", "RSE", "NRSE", "DIFF", "PSEUDO_DIFF")
 
 
-def _item(unit, doc, kind=float, check=None, optional=False):
-    """A config field: unit and doc for messages, its type, a check returning what is
-    wrong (or None), and whether it may be left out (its default then applies)."""
-    return dict(unit=unit, doc=doc, kind=kind, check=check, optional=optional)
-
-
-def _positive(value):
-    return None if value > 0 else "must be > 0"
-
-
-def _non_negative(value):
-    return None if value >= 0 else "must be >= 0"
-
-
-def _one_of(*choices):
-    return lambda value: None if value in choices else "must be one of " + ", ".join(choices)
-
-
 @dataclass(frozen=True)
 class EncoderConfig:
-    counter: str                 # NI counter, e.g. Dev1/ctr0
-    pulses_per_rev: int = 500    # encoder lines (pulses) per revolution
-    decoding: str = "X4"         # quadrature decoding: X1, X2 or X4
-
-    SPEC = {"counter": _item("-", "NI-DAQmx counter (physical channel)", str),
-            "pulses_per_rev": _item("pulses/rev", "encoder pulses per revolution", int,
-                                    _positive, optional=True),
-            "decoding": _item("-", "quadrature decoding", str, _one_of(*EDGES_PER_PULSE),
-                              optional=True)}
+    counter: str = setting(NO_UNIT, "NI-DAQmx counter (physical channel), e.g. Dev1/ctr0",
+                           kind=TEXT)
+    pulses_per_rev: int = setting("pulses/rev", "encoder pulses per revolution", positive,
+                                  WHOLE, default=500)
+    decoding: str = setting(NO_UNIT, "quadrature decoding", one_of(*EDGES_PER_PULSE), TEXT,
+                            default="X4")
 
     @property
     def counts_per_rev(self):
@@ -53,34 +32,25 @@ class EncoderConfig:
 
 @dataclass(frozen=True)
 class AnalogInputConfig:
-    channel: str                 # NI analog input, e.g. Dev1/ai0; "" = not wired
-    units_per_volt: float = 1.0  # linear scale: value = units_per_volt * V + offset
-    offset: float = 0.0
-    terminal: str = "DEFAULT"    # input terminal configuration
-    min_v: float = -10.0         # input range, V
-    max_v: float = 10.0
-
-    SPEC = {"channel": _item("-", "NI-DAQmx analog input (\"\" = not wired)", str),
-            "units_per_volt": _item("unit/V", "scale: value = units_per_volt * V + offset"),
-            "offset": _item("unit", "scale offset", optional=True),
-            "terminal": _item("-", "terminal configuration", str, _one_of(*TERMINALS),
-                              optional=True),
-            "min_v": _item("V", "lower end of the input range", optional=True),
-            "max_v": _item("V", "upper end of the input range", optional=True)}
+    channel: str = setting(NO_UNIT, "NI-DAQmx analog input, e.g. Dev1/ai0 (\"\" = not wired)",
+                           kind=TEXT)
+    units_per_volt: float = setting("unit/V", "scale: value = units_per_volt * V + offset",
+                                    default=1.0)
+    offset: float = setting("unit", "scale offset", default=0.0)
+    terminal: str = setting(NO_UNIT, "terminal configuration", one_of(*TERMINALS), TEXT,
+                            default="DEFAULT")
+    min_v: float = setting("V", "lower end of the input range", default=-10.0)
+    max_v: float = setting("V", "upper end of the input range", default=10.0)
 
 
 @dataclass(frozen=True)
 class CommandOutputConfig:
-    channel: str                 # NI analog output to the converter's torque input
-    full_scale_torque_nm: float  # N m at 100 % of the converter's torque input
-    volts_at_0_percent: float = 0.0
-    volts_at_100_percent: float = 10.0
-
-    SPEC = {"channel": _item("-", "NI-DAQmx analog output", str),
-            "full_scale_torque_nm": _item("N m", "torque at 100 % of the converter's input",
-                                          check=_positive),
-            "volts_at_0_percent": _item("V", "output voltage for 0 %", optional=True),
-            "volts_at_100_percent": _item("V", "output voltage for 100 %", optional=True)}
+    channel: str = setting(NO_UNIT, "NI-DAQmx analog output to the converter's torque input",
+                           kind=TEXT)
+    full_scale_torque_nm: float = setting("N m", "torque at 100 % of the converter's input",
+                                          positive)
+    volts_at_0_percent: float = setting("V", "output voltage for 0 %", default=0.0)
+    volts_at_100_percent: float = setting("V", "output voltage for 100 %", default=10.0)
 
     def percent(self, torque_nm):
         """Converter input, percent of full capacity."""
@@ -94,16 +64,13 @@ class CommandOutputConfig:
 
 @dataclass(frozen=True)
 class SafetyConfig:
-    min_torque_nm: float         # commands are clamped to [min, max], with a warning
-    max_torque_nm: float
-    safe_torque_nm: float = 0.0  # written at start, by the watchdog and at shutdown
-    watchdog_samples: int = 10   # samples without a command before the safe torque
-
-    SPEC = {"min_torque_nm": _item("N m", "lowest torque command written"),
-            "max_torque_nm": _item("N m", "highest torque command written"),
-            "safe_torque_nm": _item("N m", "torque written when commands stop", optional=True),
-            "watchdog_samples": _item("samples", "samples without a command before the "
-                                      "safe torque", int, _positive, optional=True)}
+    # commands are clamped to [min, max], with a warning
+    min_torque_nm: float = setting("N m", "lowest torque command written")
+    max_torque_nm: float = setting("N m", "highest torque command written")
+    # written at start, by the watchdog and at shutdown
+    safe_torque_nm: float = setting("N m", "torque written when commands stop", default=0.0)
+    watchdog_samples: int = setting("samples", "samples without a command before the safe "
+                                    "torque", positive, WHOLE, default=10)
 
 
 @dataclass(frozen=True)
@@ -124,71 +91,29 @@ class DaqConfig:
         return self.load_cell["weight_on_bit"].channel.split("/")[0]
 
 
-def _value(key, raw, spec):
-    unit = "" if spec["unit"] == "-" else f" {spec['unit']}"
-    kind = spec["kind"]
-    if kind is str:
-        if not isinstance(raw, str):
-            raise ParameterError(f"{key} = {raw!r}: must be a string ({spec['doc']})")
-        value = raw
-    elif kind is int:
-        if isinstance(raw, bool) or not isinstance(raw, int):
-            raise ParameterError(f"{key} = {raw!r}{unit}: must be a whole number ({spec['doc']})")
-        value = raw
-    else:
-        if isinstance(raw, str):
-            try:
-                raw = float(raw)
-            except ValueError:
-                pass
-        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-            raise ParameterError(f"{key} = {raw!r}{unit}: not a number ({spec['doc']})")
-        value = float(raw)
-        if not math.isfinite(value):
-            raise ParameterError(f"{key} = {raw!r}{unit}: must be finite")
-    problem = spec["check"] and spec["check"](value)
-    if problem:
-        raise ParameterError(f"{key} = {raw!r}{unit}: {problem}")
-    return value
-
-
-def _section(cls, tree, key):
-    """Build dataclass ``cls`` from the mapping at ``key``: unknown or missing keys and
-    bad values raise ParameterError naming them."""
-    if not isinstance(tree, dict):
-        raise ParameterError(f"{key}: missing or not a mapping")
-    unknown = sorted(set(tree) - set(cls.SPEC))
-    if unknown:
-        raise ParameterError(f"{key}.{unknown[0]}: unknown key (known: {', '.join(cls.SPEC)})")
-    values = {}
-    for name, spec in cls.SPEC.items():
-        if name not in tree:
-            if spec["optional"]:
-                continue
-            raise ParameterError(f"{key}.{name}: missing ({spec['unit']}, {spec['doc']})")
-        values[name] = _value(f"{key}.{name}", tree[name], spec)
-    return cls(**values)
-
-
 TOP_LEVEL = ("backend", "sample_clock_source", "read_timeout_s", "encoders", "load_cell",
              "torque_estimate", "command", "safety")
+# The top level's own values (the rest are sections, built by their dataclasses).
+TOP_LEVEL_SETTINGS = {
+    "backend": setting(NO_UNIT, "where samples come from", one_of(*BACKENDS), TEXT).metadata,
+    "sample_clock_source": setting(NO_UNIT, "\"\" = the AI task's own clock; or a terminal",
+                                   kind=TEXT).metadata,
+    "read_timeout_s": setting("s", "longest wait for a hardware sample", positive).metadata,
+}
 
 
 def from_tree(tree, source="daq config"):
     """DaqConfig from a parsed YAML tree."""
     if not isinstance(tree, dict):
         raise ParameterError(f"{source}: not a mapping of settings")
-    unknown = sorted(set(tree) - set(TOP_LEVEL))
-    if unknown:
-        raise ParameterError(f"{unknown[0]}: unknown key in {source} (known: {', '.join(TOP_LEVEL)})")
-    backend = tree.get("backend")
-    if backend not in BACKENDS:
-        raise ParameterError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
-    clock = tree.get("sample_clock_source", "")
-    if not isinstance(clock, str):
-        raise ParameterError(f"sample_clock_source = {clock!r}: must be a string")
-    timeout_s = _value("read_timeout_s", tree.get("read_timeout_s", 1.0),
-                       _item("s", "longest wait for a hardware sample", check=_positive))
+    extra = sorted(set(tree) - set(TOP_LEVEL))
+    if extra:
+        raise unknown(extra[0], TOP_LEVEL, f" in {source}")
+    backend = convert("backend", tree.get("backend"), TOP_LEVEL_SETTINGS["backend"])
+    clock = convert("sample_clock_source", tree.get("sample_clock_source", ""),
+                    TOP_LEVEL_SETTINGS["sample_clock_source"])
+    timeout_s = convert("read_timeout_s", tree.get("read_timeout_s", 1.0),
+                        TOP_LEVEL_SETTINGS["read_timeout_s"])
     encoders = tree.get("encoders")
     load_cell = tree.get("load_cell")
     for key, value, names in (("encoders", encoders, ("top_drive", "bit")),
@@ -197,17 +122,17 @@ def from_tree(tree, source="daq config"):
             raise ParameterError(f"{key}: missing or not a mapping")
         extra = sorted(set(value) - set(names))
         if extra:
-            raise ParameterError(f"{key}.{extra[0]}: unknown key (known: {', '.join(names)})")
+            raise unknown(f"{key}.{extra[0]}", names)
     config = DaqConfig(
         backend=backend,
-        encoders={name: _section(EncoderConfig, encoders.get(name), f"encoders.{name}")
+        encoders={name: build(EncoderConfig, encoders.get(name), f"encoders.{name}")
                   for name in ("top_drive", "bit")},
-        load_cell={name: _section(AnalogInputConfig, load_cell.get(name), f"load_cell.{name}")
+        load_cell={name: build(AnalogInputConfig, load_cell.get(name), f"load_cell.{name}")
                    for name in ("weight_on_bit", "torque_on_bit")},
-        torque_estimate=_section(AnalogInputConfig, tree.get("torque_estimate", {"channel": ""}),
-                                 "torque_estimate"),
-        command=_section(CommandOutputConfig, tree.get("command"), "command"),
-        safety=_section(SafetyConfig, tree.get("safety"), "safety"),
+        torque_estimate=build(AnalogInputConfig, tree.get("torque_estimate", {"channel": ""}),
+                              "torque_estimate"),
+        command=build(CommandOutputConfig, tree.get("command"), "command"),
+        safety=build(SafetyConfig, tree.get("safety"), "safety"),
         sample_clock_source=clock, read_timeout_s=timeout_s, source=str(source))
     _check_consistency(config)
     return config
@@ -244,26 +169,12 @@ def _check_consistency(config):
 
 
 def default_path():
-    """The package's config/daq.yaml: installed share/, else the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = Path(get_package_share_directory("daq_bridge_node")) / "config" / "daq.yaml"
-        if path.exists():
-            return path
-    except (ImportError, LookupError):
-        pass
-    return Path(__file__).resolve().parent.parent / "config" / "daq.yaml"
+    """The package's config/daq.yaml (rig_core.params.package_config: the source tree's,
+    else the installed share/)."""
+    return package_config("daq_bridge_node", Path(__file__).resolve().parent.parent, "daq.yaml")
 
 
 def load(path=None):
     """DaqConfig from a YAML file (default: the package's config/daq.yaml)."""
     path = Path(path) if path else default_path()
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"daq config {path}: cannot read it ({exc.strerror})") from None
-    try:
-        tree = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"daq config {path}: not valid YAML ({yaml_problem(exc)})") from None
-    return from_tree(tree, source=path)
+    return from_tree(read_yaml(path, f"daq config {path}", "DAQ config"), source=path)

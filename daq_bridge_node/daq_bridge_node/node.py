@@ -156,7 +156,7 @@ class DaqBridgeNode(Node):
     def run(self):
         publishers = [p for p in (self.encoders_pub, self.bit_load_pub, self.motor_pub,
                                   self.clock_pub) if p is not None]
-        if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"])
+        if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"], "daq")
                 and wait_for_writers(self, self.command_sub, 1)):
             return 0
         self.get_logger().info(f"backend {self.backend.describe()}; config {self.daq.source}")

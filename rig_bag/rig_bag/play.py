@@ -18,14 +18,14 @@ from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 
-from rig_core.boundary import user_boundary
 from rig_core.bag import BagError, iter_raw, report_damage, topic_table
+from rig_core.boundary import user_boundary
+from rig_core.topics import CLOCK as CLOCK_TOPIC
 from rig_ros.node_main import shutdown, wait_for_readers
 
 from . import qos as bag_qos
 from .record import message_class, split_ros_args
 
-CLOCK_TOPIC = "/clock"
 ACK_TIMEOUT_S = 30.0
 
 

@@ -27,9 +27,10 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.parameter import Parameter
 
-from rig_core.boundary import user_boundary
 from rig_core.bag import BagError, BagWriter, TopicInfo
+from rig_core.boundary import user_boundary
 from rig_core.integrity import stamp_runs
+from rig_core.topics import CLOCK
 from rig_ros import contract
 from rig_ros.diagnostics import Diagnostics
 from rig_ros.inbox import Inbox
@@ -132,7 +133,7 @@ class Recorder(Node):
         self.diagnostics = Diagnostics(self, self.inbox, self.status, DIAGNOSTICS_PERIOD_S)
         self.clock_started = not args.use_sim_time
         if args.use_sim_time:
-            self.inbox.tap("/clock", self.on_clock)
+            self.inbox.tap(CLOCK, self.on_clock)
         self.recorded = {}        # topic -> has a header
         self.stamps = {}          # stamped topic -> the stamps written
         self.before_clock = 0

@@ -49,7 +49,7 @@ controller:
   # controller's model and its own commands still in the converter's delay line, with
   # the prediction error seen now added back (Smith-type correction), see
   # rig_core/predictor.py. bit_speed_source: encoder = the bit encoder gives w_b and
-  # th_t - th_b; observer = rig_core/observer.py estimates them from the top encoder
+  # th_t - th_b; observer = rig_core/model/observer.py estimates them from the top encoder
   # and the motor torque.
   mode: smc                 # -    smc | predictive                          model spec
   bit_speed_source: encoder # -    encoder | observer                        model spec

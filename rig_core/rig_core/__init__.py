@@ -3,13 +3,13 @@
 One implementation of each equation, imported by the offline simulator (rigctl),
 the ROS 2 nodes and the DAQ bridge:
 
-- plant:      two-disk torsional model with event-located stick/slip (Eq. 1-5)
-- tob:        torque on bit (Eq. 3, 5)
-- controller: digital sliding-mode controller (Eq. 6-11)
-- control:    the controller per sample: predictive mode, bit-speed source (beyond the paper)
-- observer:   bit-speed observer from the top encoder and the motor torque (beyond the paper)
-- actuator:   frequency-converter emulator (delay, floor, ceiling)
-- sensors:    encoder counts, velocity from counts, load-cell noise, scaling
-- params:     typed parameters from YAML, validated
-- scenarios, simulate, metrics, reproduce, comparison, sweep, plots, cli
+- model/:       the paper's model: plant, bit friction, converter, sensors, the
+                sliding-mode controller, the observer, the schedule
+- params:       typed parameters from YAML, validated
+- study/:       scenarios, the offline loop, metrics, figures, comparisons, sweeps
+- bag:          MCAP bags: writer, damage-tolerant reader, info, recovery, rig decoding
+- integrity:    the run check after a graph run (what every node sent and received)
+- plausibility: the limits a rig's speeds and torques stay within
+- boundary:     the user boundary of every command (errors, exit codes)
+- cli:          rigctl
 """

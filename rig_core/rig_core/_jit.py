@@ -16,7 +16,7 @@ def _cache_dir():
     those of the kernels it calls (a kernel of plant.py inlined into simulate.py's
     loop stays stale after plant.py changes). So the cache lives in a folder named
     after a hash of every source of this package: any change starts a fresh one."""
-    sources = sorted(Path(__file__).resolve().parent.glob("*.py"))
+    sources = sorted(Path(__file__).resolve().parent.rglob("*.py"))
     digest = hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
     base = os.environ.get("RIG_CORE_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "rig_core", "numba")

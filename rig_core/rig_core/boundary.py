@@ -27,8 +27,8 @@ class UserError(Exception):
 
 def _user_errors():
     # the project's own (imported here: the modules import this one's callers)
-    from .bag import BagError
-    from .params import ParameterError
+    from rig_core.bag import BagError
+    from rig_core.params import ParameterError
     return (UserError, BagError, ParameterError, OSError, UnicodeDecodeError)
 
 

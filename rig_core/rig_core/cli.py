@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import params as rig_params
-from .boundary import UserError, user_boundary
-from . import scenarios as rig_scenarios
-from .metrics import json_safe
+from rig_core import params as rig_params
+from rig_core.boundary import UserError, user_boundary
+from rig_core.study import scenarios as rig_scenarios
+from rig_core.study.metrics import json_safe
 
 EXIT_USAGE = 2
 # The run was done but its result cannot stand (samples beyond the plausibility limits).
@@ -95,7 +95,7 @@ def _naming_file(path):
 
 
 def cmd_simulate(args):
-    from .simulate import COLUMNS, evaluate
+    from rig_core.study.simulate import COLUMNS, evaluate
     scenario, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
     run, m = evaluate(scenario, params)
     if args.csv:
@@ -103,7 +103,7 @@ def cmd_simulate(args):
             np.savetxt(args.csv, run.table(), delimiter=",", header=",".join(COLUMNS),
                        comments="", fmt="%.17g")
     if args.plot:
-        from .plots import paper_figure
+        from rig_core.study.plots import paper_figure
         with _naming_file(args.plot):
             paper_figure([(scenario.title, run)], args.plot, scenario.title, params)
     if args.json:
@@ -116,7 +116,7 @@ def cmd_simulate(args):
 
 
 def cmd_reproduce(args):
-    from .reproduce import reproduce
+    from rig_core.study.reproduce import reproduce
     started = time.perf_counter()
     summary = reproduce(args.out, args.params, args.sets,
                         progress=None if args.quiet else _progress(desc="scenarios", unit="run"),
@@ -130,7 +130,7 @@ def cmd_reproduce(args):
 
 
 def cmd_sweep(args):
-    from .sweep import ROW_METRICS, parse_grid, sweep
+    from rig_core.study.sweep import ROW_METRICS, parse_grid, sweep
     scenario, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
     grids = [parse_grid(g) for g in args.grid]
     rows, wall_s = sweep(scenario, params, grids, jobs=args.jobs,
@@ -202,8 +202,8 @@ def cmd_summary(args):
 def _recorded_run(path, window=None, damage=None):
     """(scenario, params, samples) of a recorded run, from the bag's description."""
     import numpy as np
-    from .bag import rig_samples, run_description
-    from .scenarios import Scenario
+    from rig_core.bag import rig_samples, run_description
+    from rig_core.study.scenarios import Scenario
     run, samples = run_description(path), rig_samples(path, damage=damage)
     params = (rig_params.from_text(run["parameters"], f"{path}: parameters")
               if run.get("parameters") else rig_params.load())
@@ -223,8 +223,8 @@ def _recorded_run(path, window=None, damage=None):
 
 
 def cmd_metrics(args):
-    from .bag import report_damage
-    from .simulate import scenario_metrics
+    from rig_core.bag import report_damage
+    from rig_core.study.simulate import scenario_metrics
     damage = []
     scenario, params, samples, run = _recorded_run(args.bag, args.window, damage)
     m = scenario_metrics(scenario, params, samples["time_s"], samples["omega_b_rad_s"],
@@ -239,9 +239,9 @@ def cmd_metrics(args):
 
 
 def cmd_plot(args):
-    from .plots import paper_figure
-    from .bag import report_damage
-    from .simulate import COLUMNS, Trajectory
+    from rig_core.study.plots import paper_figure
+    from rig_core.bag import report_damage
+    from rig_core.study.simulate import COLUMNS, Trajectory
     damage = []
     scenario, params, samples, run = _recorded_run(args.bag, damage=damage)
     trajectory = Trajectory(**{name: samples[name] for name in COLUMNS})
@@ -256,7 +256,7 @@ def cmd_run_check(args):
     """run_rig.sh's check of a finished run (rig_core.integrity)."""
     from pathlib import Path
 
-    from . import integrity
+    from rig_core import integrity
     run_dir = Path(args.run_dir)
     params = rig_params.from_text((run_dir / "params.yaml").read_text(),
                                   f"{run_dir}/params.yaml")
@@ -271,7 +271,7 @@ def cmd_run_check(args):
         result["complete"] = False
     (run_dir / "integrity.json").write_text(json.dumps(result) + "\n")
     if args.bag:
-        from .bag import BagError, annotate
+        from rig_core.bag import BagError, annotate
         try:
             annotate(args.bag, "run_integrity", json.dumps({k: result[k] for k in
                                                              ("complete", "problems", "warnings")}))

@@ -20,10 +20,10 @@ import json
 
 import numpy as np
 
+from rig_core.topics import (BIT_ESTIMATE, BIT_LOAD, CLOCK, CONTROLLER_STATE, ENCODERS,
+                             MOTOR_TORQUE, TORQUE_COMMAND)
+
 EXIT_INCOMPLETE = 3
-ENCODERS, BIT_LOAD = "/rig/encoders", "/rig/bit_load"
-TORQUE_COMMAND, MOTOR_TORQUE = "/rig/torque_command", "/rig/motor_torque"
-CONTROLLER_STATE, BIT_ESTIMATE, CLOCK = "/rig/controller_state", "/rig/bit_estimate", "/clock"
 OBSERVERS = ("rig_monitor", "recorder")
 # A missing-stamp list in a problem shows this many stamps at most.
 SHOWN_STAMPS = 3

@@ -37,7 +37,7 @@ CHECKED_COLUMNS = (("omega_t_rad_s", speed_problem), ("omega_b_rad_s", speed_pro
 
 
 def trajectory_problems(run, limits):
-    """One sentence per checked column of a run (rig_core.simulate.Trajectory) that
+    """One sentence per checked column of a run (rig_core.study.simulate.Trajectory) that
     leaves the limits: the first offending sample, its time and how many there are."""
     problems = []
     for column, problem_of in CHECKED_COLUMNS:

@@ -1,5 +1,6 @@
 """The topic contract of the rig (model spec, section 7), shared by every node and
-by the DAQ bridge: names, types, QoS, stamps and message conversion.
+by the DAQ bridge: QoS, stamps and message conversion; the names and types are
+rig_core.topics'.
 
 | topic                  | type                          | content                                  |
 |------------------------|-------------------------------|------------------------------------------|
@@ -34,20 +35,10 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from rig_core import plausibility
-
-ENCODERS = "/rig/encoders"
-BIT_LOAD = "/rig/bit_load"
-TORQUE_COMMAND = "/rig/torque_command"
-MOTOR_TORQUE = "/rig/motor_torque"
-CONTROLLER_STATE = "/rig/controller_state"
-BIT_ESTIMATE = "/rig/bit_estimate"
-CLOCK = "/clock"
-DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, every node
-
-# Topics whose messages carry a sample instant (header.stamp; /clock its clock): the
-# run's check (rig_core.integrity) compares the stamps each node sent and received.
-STAMPED_TOPICS = frozenset({ENCODERS, BIT_LOAD, TORQUE_COMMAND, MOTOR_TORQUE, CONTROLLER_STATE,
-                            BIT_ESTIMATE, CLOCK})
+# The names (and types) have their home in rig_core.topics, which has no ROS.
+from rig_core.topics import (BIT_ESTIMATE, BIT_LOAD, CLOCK, CONTROLLER_STATE,
+                             DIAGNOSTICS, ENCODERS, MOTOR_TORQUE, STAMPED_TOPICS,
+                             TORQUE_COMMAND)
 # CDR: a 4-byte encapsulation header, then the stamp (header.stamp, or Clock's clock).
 _CDR_STAMP = struct.Struct("<iI")
 

@@ -147,7 +147,7 @@ class _Inlet:
 class Inbox:
     def __init__(self, node, expected_writers=None):
         """``expected_writers``: {topic: node name} of the writers this node takes each
-        topic from (e.g. {"/rig/encoders": "/rig_sim_node"}); other topics from any."""
+        topic from (e.g. {contract.ENCODERS: "/rig_sim_node"}); other topics from any."""
         self._node = node
         self._group = _InboxGroup()
         self._inlets = []

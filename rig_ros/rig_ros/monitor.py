@@ -22,9 +22,9 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from rig_core import scenarios
-from rig_core.metrics import json_safe
-from rig_core.simulate import scenario_metrics
+from rig_core.study import scenarios
+from rig_core.study.metrics import json_safe
+from rig_core.study.simulate import scenario_metrics
 from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics
 from rig_ros.inbox import Inbox

@@ -12,14 +12,13 @@ import threading
 import time
 
 import rclpy
-import yaml
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
-from rig_core import boundary
-from rig_core.params import ParameterError, flatten, yaml_problem
+from rig_core import boundary, topics
+from rig_core.params import ParameterError, flatten, read_yaml
 
 # Wall-clock seconds before a node says what it is waiting for.
 PATIENCE_S = 5.0
@@ -144,17 +143,7 @@ def check_params_files(argv):
     by key: rcl reports only a line ("No value at line 3")."""
     files = [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--params-file"]
     for path in files:
-        try:
-            with open(path) as f:
-                tree = yaml.safe_load(f)
-        except OSError as exc:
-            raise ParameterError(f"--params-file {path}: cannot read it ({exc.strerror})") from None
-        except UnicodeDecodeError as exc:
-            raise ParameterError(f"--params-file {path}: not a text file (byte {exc.start} is "
-                                 "not UTF-8): a params file is YAML") from None
-        except yaml.YAMLError as exc:
-            raise ParameterError(f"--params-file {path}: not valid YAML ({yaml_problem(exc)})") \
-                from None
+        tree = read_yaml(path, f"--params-file {path}", "params file")
         if not isinstance(tree, dict) or not tree:
             raise ParameterError(f"--params-file {path}: no parameters in it (a ROS 2 params "
                                  "file is a mapping: NODE_OR_/**: {ros__parameters: {...}})")
@@ -206,8 +195,12 @@ def _wait_for(node, count, current, what):
     return True
 
 
-def expected_readers(setting):
-    """"/a=2,/b=1" -> {"/a": 2, "/b": 1} (the expected_readers setting)."""
+def expected_readers(setting, plant="sim"):
+    """"/a=2,/b=1" -> {"/a": 2, "/b": 1} (the expected_readers setting); "" -> the
+    loop's own readers with this plant (rig_core.topics.LOOP_READERS: a node started
+    by hand; run_rig.sh counts the observers too)."""
+    if not setting.strip():
+        return dict(topics.LOOP_READERS[plant])
     readers = {}
     for item in filter(None, (part.strip() for part in setting.split(","))):
         topic, sep, count = item.partition("=")
@@ -230,9 +223,9 @@ def expected_writers(setting):
     return writers
 
 
-def wait_for_all_readers(node, publishers, setting):
+def wait_for_all_readers(node, publishers, setting, plant="sim"):
     """wait_for_readers for each publisher, as many as the expected_readers setting says."""
-    readers = expected_readers(setting)
+    readers = expected_readers(setting, plant)
     return all(wait_for_readers(node, p, readers.get(p.topic_name, 0)) for p in publishers)
 
 

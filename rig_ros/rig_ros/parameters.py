@@ -19,6 +19,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
 from rig_core import params as rig_params
+from rig_core.params import fields
 
 from .contract import TIME_MODES
 
@@ -65,10 +66,21 @@ def declare(node, package):
                      and not k.startswith("qos_overrides."))
     if unknown:
         raise rig_params.ParameterError(f"{unknown[0]}: unknown parameter of {node.get_name()}")
-    for key, value in settings.items():  # counts, periods: none is negative
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and value < 0:
-            raise rig_params.ParameterError(f"{key} = {value}: must be >= 0")
-    if settings.get("time_mode", TIME_MODES[0]) not in TIME_MODES:
-        raise rig_params.ParameterError(f"time_mode = {settings['time_mode']!r}: must be one of "
-                                        + ", ".join(TIME_MODES))
+    for key, value in settings.items():  # (ROS has checked each one's type)
+        if not isinstance(value, bool):
+            fields.convert(key, value, setting_of(key, value, package))
     return rig_params.from_flat(flat), settings
+
+
+def setting_of(key, value, package):
+    """The node setting ``key`` as the validation engine knows it (rig_core.params.fields),
+    from its value's kind: counts and periods are numbers, none negative; time_mode
+    one of TIME_MODES; other words free."""
+    doc = f"{package} setting"
+    if key == "time_mode":
+        check, kind = fields.one_of(*TIME_MODES), fields.TEXT
+    elif isinstance(value, str):
+        check, kind = None, fields.TEXT
+    else:
+        check, kind = fields.non_negative, fields.NUMBER
+    return fields.setting(fields.NO_UNIT, doc, check, kind).metadata

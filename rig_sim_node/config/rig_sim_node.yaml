@@ -4,8 +4,9 @@ rig_sim_node:
   ros__parameters:
     time_mode: lockstep        # lockstep: this node owns time (publishes /clock, waits for
                                # each sample's torque); realtime: wall-clock timer, torque held
-    expected_readers: "/rig/encoders=1"  # TOPIC=N,...: readers each published topic needs before
-                               # this node publishes on it (run_rig.sh counts its observers)
+    expected_readers: ""       # TOPIC=N,...: readers each published topic needs before
+                               # this node publishes on it; "" = its readers in the loop
+                               # (rig_core.topics; run_rig.sh counts the observers too)
     expected_writers: ""       # TOPIC=NODE,...: the only node each topic is taken from; any
                                # other writer's messages are rejected (run_rig.sh sets it;
                                # "" = any writer)

@@ -1,6 +1,6 @@
 """rig_sim_node: the two-disk rig. Publishes /rig/encoders and /rig/bit_load each
 sample, as the instruments read them (exact, or counts and load-cell noise with
-sensors.model = daq: rig_core.sensors), and applies /rig/motor_torque.
+sensors.model = daq: rig_core.model.sensors), and applies /rig/motor_torque.
 
 lockstep: publishes /clock and the sample at t_k, waits for the motor torque
 stamped t_k, integrates to t_k + h. realtime: steps on a wall-clock timer; the
@@ -24,8 +24,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from rig_core._jit import direct
-from rig_core.plant import plant_step, rest_state, torque_on_bit
-from rig_core.sensors import Instruments
+from rig_core.model.plant import plant_step, rest_state, torque_on_bit
+from rig_core.model.sensors import Instruments
 from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import Inbox

@@ -5,8 +5,9 @@ smc_controller_node:
   ros__parameters:
     time_mode: lockstep        # lockstep: samples are indexed by stamp (t = k h from 0);
                                # realtime: from the first sample received
-    expected_readers: "/rig/torque_command=1"  # TOPIC=N,...: readers each published topic needs before
-                               # this node publishes on it (run_rig.sh counts its observers)
+    expected_readers: ""       # TOPIC=N,...: readers each published topic needs before
+                               # this node publishes on it; "" = its readers in the loop
+                               # (rig_core.topics; run_rig.sh counts the observers too)
     expected_writers: ""       # TOPIC=NODE,...: the only node each topic is taken from; any
                                # other writer's messages are rejected (run_rig.sh sets it;
                                # "" = any writer)

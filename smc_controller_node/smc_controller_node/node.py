@@ -4,7 +4,7 @@ and its internals on /rig/controller_state (see rig_ros.contract).
 
 controller.mode = predictive runs the same SMC on the state predicted one converter
 delay ahead; controller.bit_speed_source = observer takes w_b and th_t - th_b from
-the observer (rig_core.control), which also needs /rig/motor_torque: sample k waits
+the observer (rig_core.model.controller), which also needs /rig/motor_torque: sample k waits
 (lockstep) for the torque stamped k - 1, and the estimate goes out on
 /rig/bit_estimate.
 
@@ -20,7 +20,7 @@ period and says so; when samples return it resumes with fresh integrals. Restart
 (lockstep): a new reader of /rig/torque_command (a restarted converter) gets the
 recent commands again; a restarted controller starts with fresh integrals. A sample
 that comes again (published once more to a new reader) gets the command made for it
-again and changes nothing (rig_ros.sample_queue).
+again and changes nothing (smc_controller_node.sample_queue).
 """
 
 import time
@@ -31,18 +31,18 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from rig_core._jit import direct
-from rig_core.control import (control_config, control_step, new_memory, record_command,
+from rig_core.model.controller import (control_config, control_step, new_memory, record_command,
                               skip_sample)
-from rig_core.controller import initial_state, smc_step
-from rig_core.simulate import controller_on_at, schedule_mask, switch_samples
+from rig_core.model.schedule import controller_on_at, schedule_mask, switch_samples
+from rig_core.model.sliding_mode import initial_state, smc_step
 from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import WAIT_SLICE_S, Inbox
 from rig_ros.node_main import main as node_main
 from rig_ros.node_main import (Resender, expected_writers, wait_for_all_readers,
                                 wait_for_writers)
-from rig_ros.sample_queue import AHEAD, IN_SEQUENCE, REPEAT, SampleQueue
-from rig_ros.torque_log import TorqueLog
+from smc_controller_node.sample_queue import AHEAD, IN_SEQUENCE, REPEAT, SampleQueue
+from smc_controller_node.torque_log import TorqueLog
 
 PACKAGE = "smc_controller_node"
 
@@ -162,7 +162,7 @@ class SmcControllerNode(Node):
         self.process_pending()
 
     def process_pending(self):
-        """The samples the queue hands out (rig_ros.sample_queue). A bad sample of the
+        """The samples the queue hands out (smc_controller_node.sample_queue). A bad sample of the
         sequence costs the observer its correction (control.skip_sample); a repeat gets
         the command made for it again; a stray one is rejected. Off the sequence, a
         sample is answered and changes nothing."""

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rig_core import params
-from rig_core.actuator import converter_model, converter_step, new_delay_line
-from rig_core.controller import initial_state, smc_step
+from rig_core.model.converter import converter_model, converter_step, new_delay_line
+from rig_core.model.sliding_mode import initial_state, smc_step
 
 
 @pytest.fixture(scope="module")
@@ -44,13 +44,13 @@ def test_switching_term_opposes_the_surface_and_is_bounded(gains):
     assert out.surface == pytest.approx(s)
     assert out.switching_nm < 0  # s > 0
     g = [gains.eps_cd * abs(r), gains.eps_ct * abs(x1), gains.eps_kd * abs(x2),
-         gains.eps_Jt * gains.lam * abs(e), gains.eps_Jt * gains.lam * abs(r)]
+         gains.eps_Jt * gains.lambda_ * abs(e), gains.eps_Jt * gains.lambda_ * abs(r)]
     # |s| >> delta1: each term is ~ g_i sign(s); the total is -sum g_i - kappa s
     limit = -sum(g) - gains.kappa * s
     assert out.switching_nm == pytest.approx(limit, rel=gains.delta1 / abs(s))
     assert abs(out.switching_nm) <= sum(g) + gains.kappa * abs(s)
     t_eq = ((gains.c_d_hat + gains.c_t_hat) * x1 - gains.c_d_hat * x3 + gains.k_d_hat * x2
-            - gains.J_t_hat * gains.lam * e - gains.J_t_hat * gains.lam * r)
+            - gains.J_t_hat * gains.lambda_ * e - gains.J_t_hat * gains.lambda_ * r)
     assert out.equivalent_nm == pytest.approx(t_eq, rel=1e-14)
     assert out.torque_nm == out.equivalent_nm + out.switching_nm
 
@@ -66,10 +66,10 @@ def test_integrals_advance_by_forward_euler_after_the_command(gains):
     assert state.int_speed_error == pytest.approx(n * H * e, rel=1e-12)
     assert state.int_twist_rate == pytest.approx(n * H * r, rel=1e-12)
     assert state.int_g3 == pytest.approx(n * H * abs(x2), rel=1e-12)
-    assert state.int_g4 == pytest.approx(n * H * gains.lam * abs(e), rel=1e-12)
+    assert state.int_g4 == pytest.approx(n * H * gains.lambda_ * abs(e), rel=1e-12)
     # the first command used zero integrals; the k-th used k-1 steps of them
     assert surfaces[0] == pytest.approx(e)
-    assert surfaces[10] == pytest.approx(e + gains.lam * 10 * H * (e + r), rel=1e-12)
+    assert surfaces[10] == pytest.approx(e + gains.lambda_ * 10 * H * (e + r), rel=1e-12)
 
 
 def test_converter_delays_by_whole_samples_from_the_open_loop_torque():

@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 from helpers import ROOT, rigctl
-from rig_core import comparison, params, scenarios, simulate
+from rig_core import params
+from rig_core.model import schedule
+from rig_core.study import controller_variants, scenarios, simulate
 
 DEFAULTS = params.load()
 LIMITS = DEFAULTS.limits
@@ -139,7 +141,7 @@ def test_the_step_budget_counts_the_predictors_steps():
     scenario = scenarios.get("fig8a")
     p = params.load({**scenario.settings, "controller.mode": "predictive"})
     d, substeps = p.converter_model().delay_samples, p.substeps
-    (k_on, k_off), = simulate.switch_samples(p.controller.on_intervals_s, H)
+    (k_on, k_off), = schedule.switch_samples(p.controller.on_intervals_s, H)
     assert k_off == float("inf") and d > 0
 
     def steps(n):
@@ -230,6 +232,6 @@ def test_switch_instants_beyond_any_sample_count_are_refused():
 @pytest.mark.parametrize("name", list(scenarios.all_scenarios()))
 def test_every_scenario_and_variant_passes_the_bounds(name):
     scenario = scenarios.get(name)
-    for variant in comparison.VARIANTS.values():
+    for variant in controller_variants.VARIANTS.values():
         for sensors in ("ideal", "daq"):
             params.load({**scenario.settings, **variant, "sensors.model": sensors})

@@ -5,9 +5,11 @@ import pytest
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
-from rig_core import params, simulate
-from rig_core.plant import STUCK, PlantState, plant_step, rest_state
-from rig_core.tob import break_away_torque, drag_torque
+from rig_core import params
+
+from rig_core.model.bit_friction import break_away_torque, drag_torque
+from rig_core.model.plant import STUCK, PlantState, plant_step, rest_state
+from rig_core.study import simulate
 
 
 def open_loop(torque_nm, duration_s):

@@ -7,11 +7,13 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from rig_core import comparison, control, observer, scenarios, simulate
+from rig_core.study import controller_variants, scenarios, simulate
+
 from rig_core import params as rig_params
-from rig_core.controller import initial_state
-from rig_core.plant import STUCK
-from rig_core.tob import drag_torque
+from rig_core.model import controller, observer
+from rig_core.model.bit_friction import drag_torque
+from rig_core.model.plant import STUCK
+from rig_core.model.sliding_mode import initial_state
 
 DAQ = "daq"
 # the controller's model equal to the plant: predictions must then be exact
@@ -20,7 +22,7 @@ EXACT_MODEL = {"controller.J_t_hat": 13.93, "controller.c_t_hat": 11.38,
 
 
 def case(name, variant, sensors=DAQ, extra=None):
-    return comparison.run_case(name, variant, sensors, extra=extra)
+    return controller_variants.run_case(name, variant, sensors, extra=extra)
 
 
 # -- the predictor ---------------------------------------------------------------
@@ -29,13 +31,13 @@ def test_with_an_exact_model_the_prediction_is_the_state_tau_later():
     _, p = scenarios.resolve("fig8a", [], [], None)
     p = p.replace(EXACT_MODEL)
     run = simulate.simulate(p)  # the paper's SMC: a limit cycle, commands vary
-    config = control.control_config(p)
+    config = controller.control_config(p)
     d = config.delay_samples
     assert d == 40
     checked = stuck = 0
     for k in range(3000, 5900, 7):
         commands = run.command_torque_nm[k - d:k].copy()  # in the line, oldest first
-        ahead = control.predict(run.omega_t_rad_s[k], run.twist_rad[k], run.omega_b_rad_s[k],
+        ahead = controller.predict(run.omega_t_rad_s[k], run.twist_rad[k], run.omega_b_rad_s[k],
                                 commands, 0, config)
         actual = (run.omega_t_rad_s[k + d], run.twist_rad[k + d], run.omega_b_rad_s[k + d])
         np.testing.assert_allclose(ahead, actual, rtol=0, atol=1e-9)
@@ -43,7 +45,7 @@ def test_with_an_exact_model_the_prediction_is_the_state_tau_later():
         stuck += run.mode[k] == STUCK
     # also from the stick-slip before the switch-on (the open-loop torque throughout)
     for k in range(500, 2900, 11):
-        ahead = control.predict(run.omega_t_rad_s[k], run.twist_rad[k], run.omega_b_rad_s[k],
+        ahead = controller.predict(run.omega_t_rad_s[k], run.twist_rad[k], run.omega_b_rad_s[k],
                                 run.command_torque_nm[k - d:k].copy(), 0, config)
         np.testing.assert_allclose(ahead, (run.omega_t_rad_s[k + d], run.twist_rad[k + d],
                                            run.omega_b_rad_s[k + d]), rtol=0, atol=1e-9)
@@ -82,8 +84,8 @@ def test_predictive_smc_removes_the_limit_cycle(name):
 
 # model error: (label, cases, an estimate and the values it takes across the cases)
 MODEL_ERRORS = {
-    "Table 1 bounds": (comparison.table1_bound_cases, "controller.J_t_hat", {11.92, 15.92}),
-    "TOB +-20 %": (comparison.tob_error_cases, "controller.mu_s_hat", {0.28, 0.42}),
+    "Table 1 bounds": (controller_variants.table1_bound_cases, "controller.J_t_hat", {11.92, 15.92}),
+    "TOB +-20 %": (controller_variants.tob_error_cases, "controller.mu_s_hat", {0.28, 0.42}),
 }
 
 
@@ -94,7 +96,7 @@ def test_predictive_smc_is_robust_to_model_error(name, model_error):
     _, p = scenarios.resolve(name, [], [], None)
     cases = make_cases(p)
     assert len(cases) == 16 and {round(c[key], 9) for c in cases} == values
-    worst = comparison.robustness(name, "predictive SMC", DAQ, cases)
+    worst = controller_variants.robustness(name, "predictive SMC", DAQ, cases)
     assert worst["stuck_fraction"] == 0.0 and worst["vrf_percent"] <= 25.0
     print(f"{name}, {model_error}: worst VRF {worst['vrf_percent']:.2f} %")
 
@@ -140,7 +142,7 @@ def test_observer_converges_to_the_fixed_point():
 @pytest.mark.parametrize("name", ["fig8a", "fig8b"])
 def test_observer_error_after_convergence(name):
     run, m = case(name, "predictive, observer-fed")
-    error = comparison.observer_error(run, m["window_s"])
+    error = controller_variants.observer_error(run, m["window_s"])
     assert error <= 0.05
     assert m["vrf_percent"] <= 5.0 and m["stuck_fraction"] == 0.0
     # the estimate is not the encoder's in disguise: it is the observer's, and off
@@ -157,7 +159,7 @@ def test_observer_fed_smc_removes_stick_slip_in_fig8a():
     after = run.time_s >= 35.0
     assert np.all(run.omega_b_rad_s[after] > 0.5)
     print(f"fig8a observer-fed SMC: VRF {m['vrf_percent']:.2f} %, observer error "
-          f"{100 * comparison.observer_error(run, m['window_s']):.1f} %")
+          f"{100 * controller_variants.observer_error(run, m['window_s']):.1f} %")
 
 
 def test_observer_uses_surface_signals_only():
@@ -165,17 +167,17 @@ def test_observer_uses_surface_signals_only():
     # the observer's estimate does not change.
     _, p = scenarios.resolve("fig8a", [], ["run.duration_s=40"], None)
     run = simulate.simulate(p)
-    config = control.control_config(p.replace({"controller.bit_speed_source": "observer"}))
+    config = controller.control_config(p.replace({"controller.bit_speed_source": "observer"}))
     estimates = []
     for scramble in (False, True):
-        memory = control.new_memory(config)
+        memory = controller.new_memory(config)
         smc = initial_state()
         out = []
         for k in range(len(run.time_s)):
             theta_b, omega_b = run.theta_b_rad[k], run.omega_b_rad_s[k]
             if scramble:
                 theta_b, omega_b = -3.0 * theta_b + 1.0, math.sin(k)
-            smc, _, twist, speed = control.control_step(
+            smc, _, twist, speed = controller.control_step(
                 smc, k >= 3000, run.theta_t_rad[k], theta_b, run.omega_t_rad_s[k], omega_b,
                 run.motor_torque_nm[k - 1] if k else 0.0, config, memory)
             out.append((twist, speed))
@@ -186,22 +188,22 @@ def test_observer_uses_surface_signals_only():
 
 def test_a_rejected_sample_keeps_the_observer_on_time():
     # The node answers a bad sample with its last command and lets the observer run on
-    # its model for that period (control.skip_sample): the estimate stays on time and
+    # its model for that period (controller.skip_sample): the estimate stays on time and
     # rejoins the one that saw every sample.
     _, p = scenarios.resolve("fig8a", [], ["run.duration_s=40"], None)
     run = simulate.simulate(p)
-    config = control.control_config(p.replace({"controller.bit_speed_source": "observer"}))
+    config = controller.control_config(p.replace({"controller.bit_speed_source": "observer"}))
     bad = 3500
     results = []
     for reject in (False, True):
-        memory, smc, last = control.new_memory(config), initial_state(), None
+        memory, smc, last = controller.new_memory(config), initial_state(), None
         estimates = []
         for k in range(len(run.time_s)):
             torque = run.motor_torque_nm[k - 1] if k else 0.0
             if reject and k == bad:
-                control.skip_sample(memory, config, torque, last.torque_nm)
+                controller.skip_sample(memory, config, torque, last.torque_nm)
             else:
-                smc, last, _, _ = control.control_step(
+                smc, last, _, _ = controller.control_step(
                     smc, k >= 3000, run.theta_t_rad[k], run.theta_b_rad[k], run.omega_t_rad_s[k],
                     run.omega_b_rad_s[k], torque, config, memory)
             estimates.append(memory.estimate[3])

@@ -1,9 +1,9 @@
-"""rig_ros.sample_queue: which samples the controller answers in the sequence, and
+"""smc_controller_node.sample_queue: which samples the controller answers in the sequence, and
 with which motor torque."""
 
-from rig_core.actuator import ConverterModel
-from rig_ros.sample_queue import AHEAD, IN_SEQUENCE, REPEAT, SampleQueue
-from rig_ros.torque_log import TorqueLog
+from rig_core.model.converter import ConverterModel
+from smc_controller_node.sample_queue import AHEAD, IN_SEQUENCE, REPEAT, SampleQueue
+from smc_controller_node.torque_log import TorqueLog
 
 H_NS = 10_000_000
 CONVERTER = ConverterModel(delay_samples=2, min_torque_nm=22.62, max_torque_nm=float("inf"))

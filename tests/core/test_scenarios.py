@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from rig_core import reproduce, scenarios, simulate
+from rig_core.model import schedule
+from rig_core.study import reproduce, scenarios, simulate
 from scipy_loop import simulate_scipy
 
 REL = 0.005   # 0.5 % relative (the tolerance) ...
@@ -118,7 +119,7 @@ def test_samples_match_scipy_solve_ivp_with_events(name, duration_s, tolerance):
 
 
 def test_switch_instants_fall_on_the_first_sample_at_or_after_them():
-    switches = simulate.switch_samples(((30.6, 60.6), (110.45, math.inf)), 0.01)
+    switches = schedule.switch_samples(((30.6, 60.6), (110.45, math.inf)), 0.01)
     assert switches == [(3060, 6060), (11045, math.inf)]
-    assert not simulate.controller_on_at(3059, switches)
-    assert simulate.controller_on_at(3060, switches) and not simulate.controller_on_at(6060, switches)
+    assert not schedule.controller_on_at(3059, switches)
+    assert schedule.controller_on_at(3060, switches) and not schedule.controller_on_at(6060, switches)

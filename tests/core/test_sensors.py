@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from rig_core import params as rig_params
-from rig_core import scenarios, sensors, simulate
-from rig_core.plant import rest_state
+from rig_core.model import sensors
+from rig_core.model.plant import rest_state
+from rig_core.study import scenarios, simulate
 
 H_S = 0.01
 COUNT_RAD = 2 * math.pi / 2000  # 500 pulses per revolution, X4

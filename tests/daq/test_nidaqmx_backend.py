@@ -219,7 +219,7 @@ def test_a_missing_daq_config_key_is_named(tmp_path):
     del bad["safety"]["min_torque_nm"]
     with pytest.raises(ParameterError, match=r"safety.min_torque_nm: missing \(N m"):
         daq_config.from_tree(bad)
-    with pytest.raises(ParameterError, match="cannot read it"):
+    with pytest.raises(ParameterError, match="cannot read DAQ config"):
         daq_config.load(tmp_path / "absent.yaml")
 
 

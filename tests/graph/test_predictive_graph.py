@@ -8,8 +8,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from graph_helpers import run_rig
-from rig_core import scenarios, sensors, simulate
 from rig_core.bag import rig_samples
+from rig_core.model import sensors
+from rig_core.study import scenarios, simulate
 
 ISSUE7 = ("--set", "sensors.model=daq", "--set", "controller.mode=predictive",
           "--set", "controller.bit_speed_source=observer")

@@ -16,7 +16,7 @@ catastrophically there (2 - 2 + O(x^3)), so small arguments use its series
 import math
 from typing import NamedTuple
 
-from ._jit import njit
+from rig_core._jit import njit
 
 # Below this argument f(x) is evaluated by its series. At x = 0.5 the closed form
 # loses about 6 eps / x^3 ~ 5e-15 (relative) to cancellation, and the series'

@@ -26,14 +26,14 @@ open-loop torque, as the rig's converter did before the controller was engaged.
 import math
 from typing import NamedTuple
 
-from ._jit import njit
+from rig_core._jit import njit
 
 
 class SmcGains(NamedTuple):
     """Controller parameters (paper, Table 1 / Table 2)."""
 
     omega_d: float             # desired speed, rad/s
-    lam: float                 # surface parameter lambda, 1/s
+    lambda_: float             # surface parameter lambda, 1/s
     delta1: float              # switching-term boundary layer, rad/s
     delta2: float              # decay of the boundary layer, 1/rad
     kappa: float               # proportional reaching gain, N m s/rad
@@ -92,15 +92,16 @@ def smc_step(state, on, omega_t, twist, omega_b, sample_period_s, gains):
     speed_error = x1 - g.omega_d
     twist_rate = x1 - x3
 
-    surface = speed_error + g.lam * state.int_speed_error + g.lam * state.int_twist_rate
+    lam = g.lambda_  # (lambda, the paper's symbol, is Python's keyword)
+    surface = speed_error + lam * state.int_speed_error + lam * state.int_twist_rate
     equivalent = ((g.c_d_hat + g.c_t_hat) * x1 - g.c_d_hat * x3 + g.k_d_hat * x2
-                  - g.J_t_hat * g.lam * speed_error - g.J_t_hat * g.lam * twist_rate)
+                  - g.J_t_hat * lam * speed_error - g.J_t_hat * lam * twist_rate)
     switching = -(_switching_term(g.eps_cd * abs(twist_rate), surface, g.delta1, g.delta2, state.int_g1)
                   + _switching_term(g.eps_ct * abs(x1), surface, g.delta1, g.delta2, state.int_g2)
                   + _switching_term(g.eps_kd * abs(x2), surface, g.delta1, g.delta2, state.int_g3)
-                  + _switching_term(g.eps_Jt * g.lam * abs(speed_error), surface, g.delta1, g.delta2,
+                  + _switching_term(g.eps_Jt * lam * abs(speed_error), surface, g.delta1, g.delta2,
                                     state.int_g4)
-                  + _switching_term(g.eps_Jt * g.lam * abs(twist_rate), surface, g.delta1, g.delta2,
+                  + _switching_term(g.eps_Jt * lam * abs(twist_rate), surface, g.delta1, g.delta2,
                                     state.int_g5)) - g.kappa * surface
 
     h = sample_period_s
@@ -109,6 +110,6 @@ def smc_step(state, on, omega_t, twist, omega_b, sample_period_s, gains):
                         state.int_g1 + abs(twist_rate) * h,
                         state.int_g2 + abs(x1) * h,
                         state.int_g3 + abs(x2) * h,
-                        state.int_g4 + g.lam * abs(speed_error) * h,
-                        state.int_g5 + g.lam * abs(twist_rate) * h)
+                        state.int_g4 + lam * abs(speed_error) * h,
+                        state.int_g5 + lam * abs(twist_rate) * h)
     return advanced, SmcOutput(equivalent + switching, surface, equivalent, switching, True)

@@ -6,13 +6,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import comparison
-from . import params as rig_params
-from . import plots
-from . import scenarios as rig_scenarios
-from .metrics import STUCK_SPEED_RAD_S, json_safe, window_mask
-from .simulate import evaluate
-from .tob import drag_torque
+from rig_core import params as rig_params
+from rig_core.model.bit_friction import drag_torque
+from rig_core.study import controller_variants
+from rig_core.study import plots
+from rig_core.study import scenarios as rig_scenarios
+from rig_core.study.metrics import STUCK_SPEED_RAD_S, json_safe, window_mask
+from rig_core.study.simulate import evaluate
 
 # The paper's figures and the scenarios each shows.
 FIGURES = (
@@ -154,17 +154,17 @@ def _markdown(results, params):
 
 
 def reproduce_comparison(out_dir, files=(), sets=(), progress=None):
-    """Issue 7's comparison: comparison.png, comparison.md; returns its rows."""
+    """Issue 7's comparison: controller_variants.png, controller_variants.md; returns its rows."""
     out_dir = Path(out_dir)
-    rows, runs = comparison.compare(files, sets, progress)
-    robust = comparison.robustness_rows(files, sets, progress)
+    rows, runs = controller_variants.compare(files, sets, progress)
+    robust = controller_variants.robustness_rows(files, sets, progress)
     _, params = rig_scenarios.resolve("fig8a", files, sets)
-    plots.comparison_figure(rows, runs, out_dir / "comparison.png", params,
-                            list(comparison.VARIANTS), comparison.SCENARIOS,
-                            comparison.SENSOR_MODELS)
-    text = (comparison.markdown(rows, robust) + "\n> **Note.** " + plots.calibrated_caption(params)
-            + "\n\n![comparison](comparison.png)\n")
-    (out_dir / "comparison.md").write_text(text)
+    plots.comparison_figure(rows, runs, out_dir / "controller_variants.png", params,
+                            list(controller_variants.VARIANTS), controller_variants.SCENARIOS,
+                            controller_variants.SENSOR_MODELS)
+    text = (controller_variants.markdown(rows, robust) + "\n> **Note.** " + plots.calibrated_caption(params)
+            + "\n\n![comparison](controller_variants.png)\n")
+    (out_dir / "controller_variants.md").write_text(text)
     return {"rows": rows, "robustness": robust}
 
 
@@ -206,6 +206,6 @@ def reproduce(out_dir, files=(), sets=(), progress=None, with_comparison=True):
     (out_dir / "results.json").write_text(json.dumps(json_safe(summary), indent=1) + "\n")
     text = _markdown(results, base_params)
     if with_comparison:
-        text += "\n" + (out_dir / "comparison.md").read_text()
+        text += "\n" + (out_dir / "controller_variants.md").read_text()
     (out_dir / "results.md").write_text(text)
     return summary

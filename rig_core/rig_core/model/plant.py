@@ -25,8 +25,8 @@ and ``plant_step`` advances one sample period with fixed RK4 sub-steps.
 import math
 from typing import NamedTuple
 
-from ._jit import njit
-from .tob import break_away_torque, drag_torque
+from rig_core._jit import njit
+from rig_core.model.bit_friction import break_away_torque, drag_torque
 
 STUCK = 0
 SLIP_FORWARD = 1

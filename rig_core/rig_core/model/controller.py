@@ -3,7 +3,7 @@ a time: where its bit signals come from, and the paper's SMC on the latest sampl
 on the state predicted one converter delay ahead (issue 7, beyond the paper).
 
 Bit speed source (``controller.bit_speed_source``): ``encoder`` takes w_b and
-th_t - th_b from the encoders; ``observer`` from rig_core.observer, fed with the top
+th_t - th_b from the encoders; ``observer`` from rig_core.model.observer, fed with the top
 encoder and the motor torque applied over the last period.
 
 Predictive mode (``controller.mode: predictive``). At sample k the converter still
@@ -29,12 +29,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import njit
-from .actuator import ConverterModel, saturate
-from .controller import SmcGains, smc_step
-from .observer import ObserverModel, design, new_estimate, observer_predict, observer_step
-from .plant import SLIP_BACKWARD, SLIP_FORWARD, STUCK, PlantModel, PlantState, plant_step
-from .tob import BitModel
+from rig_core._jit import njit
+from rig_core.model.bit_friction import BitModel
+from rig_core.model.converter import ConverterModel, saturate
+from rig_core.model.observer import (ObserverModel, design, new_estimate, observer_predict,
+                                     observer_step)
+from rig_core.model.plant import (SLIP_BACKWARD, SLIP_FORWARD, STUCK, PlantModel, PlantState,
+                                  plant_step)
+from rig_core.model.sliding_mode import SmcGains, smc_step
 
 
 class ControlConfig(NamedTuple):

@@ -2,7 +2,7 @@
 SMC and the observer-fed SMC, with the delayed, floored actuator, for Fig. 8 and
 the six Table 2 settings; their robustness to model error; the observer's accuracy.
 
-Every number comes from the offline loop (rig_core.simulate), which the node graph
+Every number comes from the offline loop (rig_core.study.simulate), which the node graph
 reproduces sample for sample. ``rigctl reproduce`` writes the table and figure.
 """
 
@@ -11,9 +11,9 @@ import itertools
 
 import numpy as np
 
-from . import scenarios as rig_scenarios
-from .metrics import window_mask
-from .simulate import evaluate
+from rig_core.study import scenarios as rig_scenarios
+from rig_core.study.metrics import window_mask
+from rig_core.study.simulate import evaluate
 
 SCENARIOS = ("fig8a", "fig8b", "table2-a", "table2-b", "table2-c", "table2-d", "table2-e",
              "table2-f")

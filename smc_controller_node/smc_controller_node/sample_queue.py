@@ -11,7 +11,7 @@ realtime a later sample than expected means lost ones, and the sequence resumes 
 
 import collections
 
-from rig_ros.torque_log import MISSING
+from smc_controller_node.torque_log import MISSING
 
 IN_SEQUENCE, REPEAT, AHEAD = "in sequence", "repeat", "ahead"
 

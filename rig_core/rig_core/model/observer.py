@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import njit
+from rig_core._jit import njit
 
 STATE = ("theta_t", "omega_t", "twist", "omega_b", "torque_on_bit")
 N_STATE = len(STATE)

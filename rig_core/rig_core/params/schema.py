@@ -1,23 +1,23 @@
-"""Typed, validated parameters of the emulated rig.
-
-Values live in YAML (``config/rig.yaml`` holds every default, scenarios and user
-files override them); this module only knows their names, units, meaning and the
-checks they must pass. Every error names the key, the value and the unit.
-"""
+"""The rig's parameters: every key with its unit, check and source (paper, calibrated,
+model spec, numerics) in typed sections, and RigParams built from flat values with
+every check, of one value and across values. Every error names the key, the value
+and the unit."""
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
-import yaml
 
-from .actuator import converter_model
-from .controller import SmcGains
-from .observer import design as observer_design
-from .plant import PlantModel, substeps_for
-from .tob import bit_model
+from rig_core.model.bit_friction import bit_model
+from rig_core.model.converter import converter_model
+from rig_core.model.observer import design as observer_design
+from rig_core.model.plant import PlantModel, substeps_for
+from rig_core.model.sliding_mode import SmcGains
+from rig_core.params.fields import (INTERVALS, NUMBER, TEXT, ParameterError, convert, error,
+                                    missing, non_negative, one_of, positive, setting,
+                                    whole_non_negative, whole_positive)
+
 
 # Where a default comes from (shown by `rigctl params` and in figure captions).
 PAPER = "paper"
@@ -35,27 +35,17 @@ RK4_RAY_BISECTIONS = 60
 MESSAGE_DIGITS = 4
 
 
-class ParameterError(ValueError):
-    """A parameter is unknown, missing, not a number or impossible."""
-
-
 def _param(unit, check, doc, source=PAPER, key=None):
-    return field(metadata=dict(unit=unit, check=check, doc=doc, source=source, key=key))
+    """A rig parameter (rig_core.params.fields.setting): its kind follows from its
+    check (intervals, a choice of words, a number that may be null, a number)."""
+    kind = (INTERVALS if check is _intervals else TEXT if hasattr(check, "options")
+            else NUMBER)
+    return setting(unit, doc, check, kind, nullable=check in OPTIONAL_CHECKS, source=source,
+                   key=key)
 
 
-# Checks: each takes the converted value and returns what is wrong, or None.
-def _positive(value):
-    return None if value > 0 else "must be > 0"
-
-
-def _non_negative(value):
-    return None if value >= 0 else "must be >= 0"
-
-
-def _finite(value):
-    return None
-
-
+# Checks: each takes the converted value and returns what is wrong, or None (the
+# common ones are rig_core.params.fields').
 def _optional_non_negative(value):
     return None if value is None or value >= 0 else "must be >= 0 or null (none)"
 
@@ -68,20 +58,11 @@ def _optional_non_negative_hat(value):
     return None if value is None or value >= 0 else "must be >= 0 or null (the plant's value)"
 
 
-def _whole_positive(value):
-    return None if value >= 1 and value == int(value) else "must be a whole number >= 1"
+OPTIONAL_CHECKS = (_optional_non_negative, _optional_positive, _optional_non_negative_hat)
 
 
-def _whole_non_negative(value):
-    return None if value >= 0 and value == int(value) else "must be a whole number >= 0"
-
-
-def _choice(*options):
-    """A check that the value is one of ``options`` (strings)."""
-    def check(value):
-        return None if value in options else "must be one of " + ", ".join(options)
-    check.options = options
-    return check
+def _finite(value):
+    return None
 
 
 CONTROLLER_MODES = ("smc", "predictive")
@@ -106,27 +87,27 @@ def _intervals(value):
 
 @dataclass(frozen=True)
 class PlantParams:
-    J_t: float = _param("kg m^2", _positive, "top-drive (motor + gearbox) inertia")
-    J_b: float = _param("kg m^2", _positive, "BHA + bit inertia", CALIBRATED)
-    c_t: float = _param("N m s/rad", _non_negative, "motor/gearbox viscous damping")
-    c_d: float = _param("N m s/rad", _non_negative, "flexible-shaft damping")
-    k_d: float = _param("N m/rad", _positive, "flexible-shaft stiffness")
+    J_t: float = _param("kg m^2", positive, "top-drive (motor + gearbox) inertia")
+    J_b: float = _param("kg m^2", positive, "BHA + bit inertia", CALIBRATED)
+    c_t: float = _param("N m s/rad", non_negative, "motor/gearbox viscous damping")
+    c_d: float = _param("N m s/rad", non_negative, "flexible-shaft damping")
+    k_d: float = _param("N m/rad", positive, "flexible-shaft stiffness")
 
 
 @dataclass(frozen=True)
 class BitParams:
-    W_b: float = _param("N", _non_negative, "weight on bit")
-    R: float = _param("m", _positive, "bit radius", CALIBRATED)
-    mu_s: float = _param("-", _non_negative, "static friction coefficient", CALIBRATED)
-    mu_k: float = _param("-", _non_negative, "kinetic friction coefficient", CALIBRATED)
-    d_c: float = _param("s/(rad m)", _non_negative, "Stribeck decay rate", CALIBRATED)
-    mu_str: float = _param("s/(rad m^2)", _non_negative, "viscous (Stribeck-effect) coefficient",
+    W_b: float = _param("N", non_negative, "weight on bit")
+    R: float = _param("m", positive, "bit radius", CALIBRATED)
+    mu_s: float = _param("-", non_negative, "static friction coefficient", CALIBRATED)
+    mu_k: float = _param("-", non_negative, "kinetic friction coefficient", CALIBRATED)
+    d_c: float = _param("s/(rad m)", non_negative, "Stribeck decay rate", CALIBRATED)
+    mu_str: float = _param("s/(rad m^2)", non_negative, "viscous (Stribeck-effect) coefficient",
                            CALIBRATED)
 
 
 @dataclass(frozen=True)
 class ActuatorParams:
-    delay_s: float = _param("s", _non_negative, "converter transport delay tau")
+    delay_s: float = _param("s", non_negative, "converter transport delay tau")
     min_torque_nm: float = _param("N m", _optional_non_negative, "torque floor T_min (null: none)")
     max_torque_nm: float = _param("N m", _optional_non_negative,
                                   "torque ceiling T_max, the motor capacity (null: none)",
@@ -136,24 +117,24 @@ class ActuatorParams:
 @dataclass(frozen=True)
 class ControllerParams:
     omega_d: float = _param("rad/s", _finite, "desired bit speed")
-    lam: float = _param("1/s", _positive, "sliding-surface parameter lambda", key="lambda")
-    delta1: float = _param("rad/s", _positive, "switching boundary layer")
-    delta2: float = _param("1/rad", _non_negative, "boundary-layer decay")
-    kappa: float = _param("N m s/rad", _non_negative, "proportional reaching gain")
-    c_d_hat: float = _param("N m s/rad", _non_negative, "estimate of c_d")
-    c_t_hat: float = _param("N m s/rad", _non_negative, "estimate of c_t")
-    k_d_hat: float = _param("N m/rad", _non_negative, "estimate of k_d")
-    J_t_hat: float = _param("kg m^2", _positive, "estimate of J_t")
-    eps_cd: float = _param("N m s/rad", _non_negative, "bound on |c_d^ - c_d|")
-    eps_ct: float = _param("N m s/rad", _non_negative, "bound on |c_t^ - c_t|")
-    eps_kd: float = _param("N m/rad", _non_negative, "bound on |k_d^ - k_d|")
-    eps_Jt: float = _param("kg m^2", _non_negative, "bound on |J_t^ - J_t|")
+    lambda_: float = _param("1/s", positive, "sliding-surface parameter lambda", key="lambda")
+    delta1: float = _param("rad/s", positive, "switching boundary layer")
+    delta2: float = _param("1/rad", non_negative, "boundary-layer decay")
+    kappa: float = _param("N m s/rad", non_negative, "proportional reaching gain")
+    c_d_hat: float = _param("N m s/rad", non_negative, "estimate of c_d")
+    c_t_hat: float = _param("N m s/rad", non_negative, "estimate of c_t")
+    k_d_hat: float = _param("N m/rad", non_negative, "estimate of k_d")
+    J_t_hat: float = _param("kg m^2", positive, "estimate of J_t")
+    eps_cd: float = _param("N m s/rad", non_negative, "bound on |c_d^ - c_d|")
+    eps_ct: float = _param("N m s/rad", non_negative, "bound on |c_t^ - c_t|")
+    eps_kd: float = _param("N m/rad", non_negative, "bound on |k_d^ - k_d|")
+    eps_Jt: float = _param("kg m^2", non_negative, "bound on |J_t^ - J_t|")
     open_loop_torque_nm: float = _param("N m", _finite, "torque commanded while the SMC is off")
     on_intervals_s: tuple = _param("s", _intervals, "[on, off] pairs when the SMC is on")
-    mode: str = _param("-", _choice(*CONTROLLER_MODES),
+    mode: str = _param("-", one_of(*CONTROLLER_MODES),
                        "smc: the paper's SMC on the latest sample; predictive: on the state "
                        "predicted one converter delay ahead", SPEC)
-    bit_speed_source: str = _param("-", _choice(*BIT_SPEED_SOURCES),
+    bit_speed_source: str = _param("-", one_of(*BIT_SPEED_SOURCES),
                                    "where w_b and th_t - th_b come from: the bit encoder or the "
                                    "observer (top encoder + motor torque)", SPEC)
     J_b_hat: float = _param("kg m^2", _optional_positive,
@@ -170,14 +151,14 @@ class ControllerParams:
 
 @dataclass(frozen=True)
 class ObserverParams:
-    """Kalman gains of the bit-speed observer (see rig_core.observer): the noise levels
+    """Kalman gains of the bit-speed observer (see rig_core.model.observer): the noise levels
     it is tuned for, not properties of the rig."""
 
-    angle_noise_rad: float = _param("rad", _positive, "std of the top encoder's angle "
+    angle_noise_rad: float = _param("rad", positive, "std of the top encoder's angle "
                                     "(quantisation 2 pi / counts: resolution / sqrt 12)", SPEC)
-    top_torque_noise_nm: float = _param("N m", _positive, "std of the unmodelled torque on the "
+    top_torque_noise_nm: float = _param("N m", positive, "std of the unmodelled torque on the "
                                         "top disk, per sample", SPEC)
-    bit_torque_step_nm: float = _param("N m", _positive, "std of the change of the torque on "
+    bit_torque_step_nm: float = _param("N m", positive, "std of the change of the torque on "
                                        "bit per sample (its random-walk model)", SPEC)
 
 
@@ -185,26 +166,26 @@ class ObserverParams:
 class SensorParams:
     """What the rig's instruments make of the motion (off, ``ideal``, by default)."""
 
-    model: str = _param("-", _choice(*SENSOR_MODELS), "ideal: exact states on the topics; daq: "
+    model: str = _param("-", one_of(*SENSOR_MODELS), "ideal: exact states on the topics; daq: "
                         "encoder counts, velocity from counts, load-cell noise", SPEC)
-    encoder_pulses_per_rev: float = _param("1/rev", _whole_positive, "pulses (lines) per "
+    encoder_pulses_per_rev: float = _param("1/rev", whole_positive, "pulses (lines) per "
                                            "revolution of both encoders", SPEC)
-    encoder_decoding: str = _param("-", _choice(*DECODINGS), "quadrature decoding (X4: four "
+    encoder_decoding: str = _param("-", one_of(*DECODINGS), "quadrature decoding (X4: four "
                                    "counts per pulse)", SPEC)
-    velocity_window_samples: float = _param("samples", _whole_positive, "velocity = difference "
+    velocity_window_samples: float = _param("samples", whole_positive, "velocity = difference "
                                             "of the counts over this many sample periods", SPEC)
-    load_cell_torque_noise_nm: float = _param("N m", _non_negative, "std of the load cell's "
+    load_cell_torque_noise_nm: float = _param("N m", non_negative, "std of the load cell's "
                                               "torque-on-bit noise", SPEC)
-    load_cell_force_noise_n: float = _param("N", _non_negative, "std of the load cell's "
+    load_cell_force_noise_n: float = _param("N", non_negative, "std of the load cell's "
                                             "weight-on-bit noise", SPEC)
-    noise_seed: float = _param("-", _whole_non_negative, "seed of the load-cell noise", SPEC)
+    noise_seed: float = _param("-", whole_non_negative, "seed of the load-cell noise", SPEC)
 
 
 @dataclass(frozen=True)
 class RunParams:
-    sample_period_s: float = _param("s", _positive, "sample period h", SPEC)
-    duration_s: float = _param("s", _positive, "simulated time", SPEC)
-    max_step_s: float = _param("s", _positive, "longest RK4 sub-step inside a sample period",
+    sample_period_s: float = _param("s", positive, "sample period h", SPEC)
+    duration_s: float = _param("s", positive, "simulated time", SPEC)
+    max_step_s: float = _param("s", positive, "longest RK4 sub-step inside a sample period",
                                NUMERICS)
 
 
@@ -214,15 +195,15 @@ class LimitsParams:
     rejected as bad input (counted, logged), like a non-finite one. And the bounds of a
     run: one beyond them (memory, time) is refused up front."""
 
-    max_speed_rad_s: float = _param("rad/s", _positive, "largest |w_t|, |w_b| accepted from "
-                                    "/rig/encoders", SPEC)
-    max_torque_nm: float = _param("N m", _positive, "largest |T| accepted from a torque topic",
+    max_speed_rad_s: float = _param("rad/s", positive, "largest |w_t|, |w_b| accepted from "
+                                    "the encoders", SPEC)
+    max_torque_nm: float = _param("N m", positive, "largest |T| accepted from a torque topic",
                                   SPEC)
-    max_samples: float = _param("samples", _whole_positive, "most samples a run holds (and "
+    max_samples: float = _param("samples", whole_positive, "most samples a run holds (and "
                                 "entries of a delay line or velocity window): memory", SPEC)
-    max_rk4_steps: float = _param("steps", _whole_positive, "most RK4 steps of a run (plant "
+    max_rk4_steps: float = _param("steps", whole_positive, "most RK4 steps of a run (plant "
                                   "and predictor): time", SPEC)
-    min_sample_period_s: float = _param("s", _positive, "shortest run.sample_period_s (the "
+    min_sample_period_s: float = _param("s", positive, "shortest run.sample_period_s (the "
                                         "observer's design, the graph's rate)", SPEC)
 
 
@@ -301,7 +282,7 @@ class RigParams:
     def replace(self, overrides):
         """A copy with {"section.key": value} applied and validated."""
         flat = self.flat()
-        _apply(flat, overrides, "override")
+        apply_overrides(flat, overrides, "override")
         return from_flat(flat)
 
 
@@ -325,50 +306,7 @@ def _unit(key):
 
 
 def _error(key, value, reason):
-    unit = _unit(key)
-    unit_text = "" if unit == "-" else f" {unit}"
-    return ParameterError(f"{key} = {value!r}{unit_text}: {reason}")
-
-
-def _to_number(key, value, optional=False):
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or value is None:
-        raise _error(key, value, "not a number")
-    if isinstance(value, str):
-        try:
-            value = float(value)  # YAML 1.1 reads 1e-5 (no dot) as a string
-        except ValueError:
-            raise _error(key, value, "not a number") from None
-    if not isinstance(value, (int, float)):
-        raise _error(key, value, "not a number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise _error(key, value, "must be finite")
-    return value
-
-
-def _to_intervals(key, value):
-    """[[on, off], ...] or a flat [on1, off1, on2, off2, ...] (ROS parameters are flat)."""
-    if value is None:
-        return ()
-    if not isinstance(value, (list, tuple)):
-        raise _error(key, value, "must be a list of [on, off] pairs")
-    if all(isinstance(v, (list, tuple)) for v in value):
-        pairs = value
-    elif len(value) % 2 == 0 and not any(isinstance(v, (list, tuple)) for v in value):
-        pairs = [value[i:i + 2] for i in range(0, len(value), 2)]
-    else:
-        raise _error(key, value, "must be a list of [on, off] pairs")
-    out = []
-    for pair in pairs:
-        if len(pair) != 2:
-            raise _error(key, value, "must be a list of [on, off] pairs")
-        on = _to_number(key, pair[0])
-        # off may be .inf or null: on until the end of the run
-        off = math.inf if pair[1] is None or pair[1] == math.inf else _to_number(key, pair[1])
-        out.append((on, off))
-    return tuple(out)
+    return error(key, value, _unit(key), reason)
 
 
 def from_flat(flat):
@@ -379,26 +317,12 @@ def from_flat(flat):
         for f in dataclasses.fields(cls):
             key = f"{section}.{f.metadata['key'] or f.name}"
             if key not in flat:
-                raise ParameterError(f"{key}: missing ({f.metadata['unit']}, {f.metadata['doc']})")
-            raw = flat[key]
-            check = f.metadata["check"]
-            if check is _intervals:
-                value = _to_intervals(key, raw)
-            elif hasattr(check, "options"):
-                value = raw
-            else:
-                value = _to_number(key, raw, optional=check in OPTIONAL_CHECKS)
-            problem = check(value)
-            if problem:
-                raise _error(key, raw, problem)
-            values[f.name] = value
+                raise missing(key, f.metadata)
+            values[f.name] = convert(key, flat[key], f.metadata)
         sections[section] = cls(**values)
     params = RigParams(**sections)
     _check_consistency(params)
     return params
-
-
-OPTIONAL_CHECKS = (_optional_non_negative, _optional_positive, _optional_non_negative_hat)
 
 
 def _check_consistency(p):
@@ -471,8 +395,8 @@ def _check_schedule(p):
 
 
 def _on_samples(p, n):
-    """How many of the n samples the SMC is on (as rig_core.simulate switches it)."""
-    from .simulate import switch_samples  # (simulate imports this module)
+    """How many of the n samples the SMC is on (as rig_core.study.simulate switches it)."""
+    from rig_core.model.schedule import switch_samples
     return sum(min(k_off, n) - min(k_on, n)
                for k_on, k_off in switch_samples(p.controller.on_intervals_s,
                                                  p.run.sample_period_s))
@@ -613,163 +537,9 @@ def _check_observer(p):
                              "designed in every run") from None
 
 
-def _apply(flat, overrides, origin):
+def apply_overrides(flat, overrides, origin):
     for key, value in overrides.items():
         if key not in flat:
             raise ParameterError(f"{key}: unknown parameter (from {origin}); known: "
                                  + ", ".join(sorted(flat)))
         flat[key] = value
-
-
-def flatten(tree, prefix=""):
-    """Nested {"plant": {"J_t": 1}} -> {"plant.J_t": 1}; dotted keys pass through."""
-    out = {}
-    for key, value in tree.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            out.update(flatten(value, name + "."))
-        else:
-            out[name] = value
-    return out
-
-
-# ROS 2 parameters hold neither null nor nested lists. In ROS form an absent torque
-# limit is -.inf / .inf (or NOT_SET), and the on/off intervals are the flat list
-# [on1, off1, on2, off2, ...], whose empty form ROS reads as NOT_SET (None).
-ROS_NO_LIMIT = {"actuator.min_torque_nm": -math.inf, "actuator.max_torque_nm": math.inf}
-# ... and an estimate that is the plant's own value (null) is NaN.
-ROS_NULL = {**ROS_NO_LIMIT, **{key: math.nan for key in SAME_AS_PLANT}}
-
-
-def to_ros_value(key, value):
-    """A parameter value in the form a ROS parameter can hold (None = NOT_SET)."""
-    if key == "controller.on_intervals_s":
-        return [float(t) for pair in value for t in pair] or None
-    if isinstance(value, str):
-        return value
-    return None if value is None else float(value)
-
-
-def from_ros_value(key, value):
-    """A ROS parameter value in the form the loader takes."""
-    if key in ROS_NO_LIMIT and value == ROS_NO_LIMIT[key]:
-        return None
-    if key in SAME_AS_PLANT and isinstance(value, float) and math.isnan(value):
-        return None
-    if key == "controller.on_intervals_s" and value is None:
-        return []
-    return value
-
-
-def ros_parameter_file(params, node_settings=None):
-    """A RigParams as the text of a ROS 2 params file (``--ros-args --params-file``)."""
-    flat = {}
-    for key, value in params.flat().items():
-        value = to_ros_value(key, value)
-        if value is None:
-            value = ROS_NULL.get(key, [])
-        flat[key] = value
-    tree = {"/**": {"ros__parameters": {**flat, **(node_settings or {})}}}
-    return yaml.safe_dump(tree, sort_keys=False)
-
-
-def from_text(text, origin="parameter text"):
-    """Every parameter from a YAML text holding them all (nested, dotted or a ROS 2
-    params file, as run_rig.sh embeds in a bag); validated."""
-    try:
-        tree = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{origin}: not valid YAML ({yaml_problem(exc)})") from None
-    flat = default_flat()
-    _apply(flat, _overrides_from_tree(tree, origin), origin)
-    return from_flat(flat)
-
-
-def read_yaml_overrides(path):
-    """Overrides from a YAML file: nested sections, or a ROS 2 parameter file
-    (``node_or_/**: {ros__parameters: {...}}``), whose groups are merged in order."""
-    path = Path(path)
-    try:
-        tree = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read parameter file ({exc.strerror})") from None
-    except UnicodeDecodeError as exc:
-        raise ParameterError(f"{path}: not a text file (byte {exc.start} is not UTF-8): a "
-                             "parameter file is YAML") from None
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML ({yaml_problem(exc)})") from None
-    if tree is None:
-        raise ParameterError(f"{path}: no parameters in it (an empty parameter file; give "
-                             "one with what it should change, or leave --params out)")
-    return _overrides_from_tree(tree, path)
-
-
-def yaml_problem(exc):
-    """A YAML error in one line: what, at which line and column."""
-    mark = getattr(exc, "problem_mark", None)
-    what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-    return f"{what} at line {mark.line + 1}, column {mark.column + 1}" if mark else what
-
-
-def _overrides_from_tree(tree, origin):
-    if tree is None:
-        return {}
-    if not isinstance(tree, dict):
-        raise ParameterError(f"{origin}: expected a mapping of parameter sections")
-    ros_groups = [v["ros__parameters"] for v in tree.values()
-                  if isinstance(v, dict) and "ros__parameters" in v]
-    if ros_groups:
-        merged = {}
-        for group in ros_groups:
-            merged.update(flatten(group or {}))
-        # A node's own settings (no section: time_mode, patience_s, ...) and rcl's
-        # qos_overrides are not the rig's; a dotted key of no section is a typo.
-        for key in merged:
-            section = key.split(".")[0]
-            if "." in key and section not in SECTIONS and section != "qos_overrides":
-                raise ParameterError(f"{key}: unknown section '{section}' (from {origin}); "
-                                     "sections: " + ", ".join(SECTIONS))
-        return {k: from_ros_value(k, v) for k, v in merged.items() if k.split(".")[0] in SECTIONS}
-    return flatten(tree)
-
-
-def parse_set(assignment):
-    """"section.key=value" -> (key, value), the value read as YAML (lists allowed)."""
-    key, sep, text = assignment.partition("=")
-    if not sep or not key.strip():
-        raise ParameterError(f"--set {assignment!r}: expected section.key=value")
-    try:
-        value = yaml.safe_load(text) if text.strip() else None
-    except yaml.YAMLError:
-        value = text
-    return key.strip(), value
-
-
-def config_dir():
-    """config/ of this copy of rig_core: beside the sources, or share/rig_core/config
-    when installed by colcon."""
-    source_tree = Path(__file__).resolve().parents[1] / "config"
-    if (source_tree / "rig.yaml").is_file():
-        return source_tree
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory("rig_core")) / "config"
-    except (ImportError, LookupError, OSError) as exc:
-        raise ParameterError(f"cannot find rig_core's config/ (rig.yaml): {exc}") from None
-
-
-def default_flat():
-    """Every parameter's default, from config/rig.yaml."""
-    return read_yaml_overrides(config_dir() / "rig.yaml")
-
-
-def load(overrides=(), files=(), sets=()):
-    """Defaults <- overrides (dict, e.g. a scenario's) <- files <- --set strings."""
-    flat = default_flat()
-    _apply(flat, dict(overrides), "scenario")
-    for path in files:
-        _apply(flat, read_yaml_overrides(path), str(path))
-    for assignment in sets:
-        key, value = parse_set(assignment)
-        _apply(flat, {key: value}, "--set")
-    return from_flat(flat)

@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import direct, njit
+from rig_core._jit import direct, njit
 
 # Edges counted per pulse (line) of a quadrature encoder, by decoding type.
 EDGES_PER_PULSE = {"X1": 1, "X2": 2, "X4": 4}

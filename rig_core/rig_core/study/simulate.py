@@ -9,21 +9,21 @@ samples. The state columns are the plant's true state; the observer's estimates 
 computed in every run (whether or not the controller uses them).
 """
 
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import njit
-from .actuator import converter_step, new_delay_line
-from .control import control_config, control_step, new_memory
-from .controller import initial_state as controller_initial_state
-from .sensors import encoder_model, measure_encoders, new_angle_history
-from .metrics import run_metrics
-from .plant import plant_step, rest_state, torque_on_bit
-from .plausibility import trajectory_problems
-from . import scenarios as rig_scenarios
+from rig_core._jit import njit
+from rig_core.model.controller import control_config, control_step, new_memory
+from rig_core.model.converter import converter_step, new_delay_line
+from rig_core.model.plant import plant_step, rest_state, torque_on_bit
+from rig_core.model.schedule import schedule_mask
+from rig_core.model.sensors import encoder_model, measure_encoders, new_angle_history
+from rig_core.model.sliding_mode import initial_state as controller_initial_state
+from rig_core.plausibility import trajectory_problems
+from rig_core.study import scenarios as rig_scenarios
+from rig_core.study.metrics import run_metrics
 
 # Columns of the kernel's output, in order.
 COLUMNS = ("time_s", "theta_t_rad", "theta_b_rad", "omega_t_rad_s", "omega_b_rad_s",
@@ -58,30 +58,6 @@ class Trajectory:
 
     def table(self):
         return np.column_stack([getattr(self, c) for c in COLUMNS])
-
-
-def switch_samples(on_intervals_s, sample_period_s):
-    """[(k_on, k_off)]: the controller is on for samples k_on <= k < k_off.
-
-    A switch takes effect at the first sample at or after its instant.
-    """
-    def first_sample_at_or_after(t):
-        return math.inf if t == math.inf else int(math.ceil(t / sample_period_s - 1e-9))
-    return [(first_sample_at_or_after(on), first_sample_at_or_after(off))
-            for on, off in on_intervals_s]
-
-
-def controller_on_at(sample, switches):
-    """Is the controller on at sample index ``sample``?"""
-    return any(k_on <= sample < k_off for k_on, k_off in switches)
-
-
-def schedule_mask(on_intervals_s, sample_period_s, n_samples):
-    """controller_on_at for every sample index, as an array."""
-    mask = np.zeros(n_samples, dtype=np.bool_)
-    for k_on, k_off in switch_samples(on_intervals_s, sample_period_s):
-        mask[min(k_on, n_samples):min(k_off, n_samples)] = True
-    return mask
 
 
 @njit

@@ -5,7 +5,7 @@ from functools import lru_cache
 
 import yaml
 
-from . import params as rig_params
+from rig_core import params as rig_params
 
 # VRF = A_c / A_un: the uncontrolled amplitude comes from this scenario.
 UNCONTROLLED_SCENARIO = "fig3"

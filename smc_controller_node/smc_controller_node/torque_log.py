@@ -4,7 +4,7 @@ tested on its own (tests/core/test_torque_log.py)."""
 
 import collections
 
-from rig_core.actuator import saturate
+from rig_core.model.converter import saturate
 
 MISSING = None  # lockstep: not here yet, wait
 

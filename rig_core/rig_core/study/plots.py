@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from . import params as rig_params  # noqa: E402
+from rig_core import params as rig_params  # noqa: E402
 
 TOP_COLOUR = "black"
 BIT_COLOUR = "tab:green"

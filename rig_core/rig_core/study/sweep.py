@@ -9,8 +9,8 @@ import multiprocessing
 import numpy as np
 import yaml
 
-from .params import ParameterError
-from .simulate import evaluate, is_controlled, uncontrolled_amplitude
+from rig_core.params import ParameterError
+from rig_core.study.simulate import evaluate, is_controlled, uncontrolled_amplitude
 
 # Metrics reported per combination.
 ROW_METRICS = ("amplitude_rad_s", "mean_bit_velocity_rad_s", "stuck_fraction",

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._jit import njit
+from rig_core._jit import njit
 
 
 class ConverterModel(NamedTuple):

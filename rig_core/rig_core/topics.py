@@ -1,0 +1,117 @@
+"""The rig's topics, in one place (model spec, section 7): their names and types, who
+writes each, and how many readers each must have before its writer starts. The ROS
+code (rig_ros.contract: QoS, stamps, conversions), the bag tools and run_rig.sh
+(through ``rig_topics``) all read them here, so that renaming a topic is one line.
+
+No ROS in here: rig_core reads bags without it, and run_rig.sh asks before any node
+starts.
+"""
+
+import argparse
+import shlex
+import sys
+
+from rig_core.boundary import user_boundary
+
+ENCODERS = "/rig/encoders"
+BIT_LOAD = "/rig/bit_load"
+TORQUE_COMMAND = "/rig/torque_command"
+MOTOR_TORQUE = "/rig/motor_torque"
+CONTROLLER_STATE = "/rig/controller_state"
+BIT_ESTIMATE = "/rig/bit_estimate"
+CLOCK = "/clock"
+DIAGNOSTICS = "/diagnostics"
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+TYPES = {ENCODERS: JOINT_STATE, BIT_LOAD: WRENCH_STAMPED, TORQUE_COMMAND: WRENCH_STAMPED,
+         MOTOR_TORQUE: WRENCH_STAMPED, CONTROLLER_STATE: JOINT_STATE, BIT_ESTIMATE: JOINT_STATE,
+         CLOCK: "rosgraph_msgs/msg/Clock", DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"}
+# The rig's own topics (a run's samples, commands and internals), as a bag holds them.
+RIG_TOPICS = (ENCODERS, BIT_LOAD, TORQUE_COMMAND, MOTOR_TORQUE, CONTROLLER_STATE, BIT_ESTIMATE)
+# Topics whose messages carry a sample instant (header.stamp; /clock its clock): the
+# run's check (rig_core.integrity) compares the stamps each node sent and received.
+STAMPED_TOPICS = frozenset({*RIG_TOPICS, CLOCK})
+
+# Readers in the loop of each topic it carries, per plant: the controller reads the
+# samples, the converter the commands, the simulator the motor torque (the DAQ bridge
+# is plant and converter in one: no node of its loop reads its motor torque). What a
+# node started by hand waits for when its expected_readers is "".
+LOOP_READERS = {"sim": {ENCODERS: 1, TORQUE_COMMAND: 1, MOTOR_TORQUE: 1},
+                "daq": {ENCODERS: 1, TORQUE_COMMAND: 1}}
+
+PLANT_NODES = {"sim": "rig_sim_node", "daq": "daq_bridge_node"}
+CONTROLLER_NODE = "smc_controller_node"
+MONITOR_NODE = "rig_monitor"
+RECORDER_NODE = "rig_bag_recorder"
+
+
+def run_graph(plant="sim", mode="lockstep", recorder=False, bit_observer=False):
+    """What run_rig.sh's graph needs of its topics, for a plant ("sim": rig_sim_node
+    and actuator_node; "daq": the DAQ bridge, both in one), a time mode, with or
+    without the recorder and the controller's bit-speed observer:
+
+    readers:  {topic: readers each needs before its writer starts}: its consumer in
+              the loop, rig_monitor and the recorder. No node of the loop reads /clock
+              (none runs on sim time: they compute from stamps); the recorder does
+              twice in lockstep: rclpy's best-effort sim-time reader and what it
+              records (waiting for the first alone, the simulator lost the first
+              samples' /clock to the second)
+    writers:  {topic: the one node it is taken from} (any other writer is rejected)
+    nodes:    the run's nodes (their own names)
+    recorded: the topics the recorder records
+    """
+    plant_node = PLANT_NODES[plant]
+    converter_node = "actuator_node" if plant == "sim" else plant_node
+    observers = 2 if recorder else 1          # rig_monitor, the recorder
+    extra = observers - 1                      # topics only the recorder reads
+    loop = LOOP_READERS[plant]
+    readers = {ENCODERS: loop[ENCODERS] + observers,
+               TORQUE_COMMAND: loop[TORQUE_COMMAND] + observers,
+               # with its observer the controller reads the motor torque too
+               MOTOR_TORQUE: loop.get(MOTOR_TORQUE, 0) + int(bit_observer) + observers,
+               BIT_LOAD: extra, CONTROLLER_STATE: extra, CLOCK: 2 * extra, BIT_ESTIMATE: extra}
+    writers = {ENCODERS: plant_node, TORQUE_COMMAND: CONTROLLER_NODE,
+               MOTOR_TORQUE: converter_node, CLOCK: plant_node}
+    nodes = [MONITOR_NODE, CONTROLLER_NODE, plant_node]
+    if plant == "sim":
+        nodes.append("actuator_node")
+    if recorder:
+        nodes.append(RECORDER_NODE)
+    recorded = [ENCODERS, BIT_LOAD, TORQUE_COMMAND, MOTOR_TORQUE, CONTROLLER_STATE]
+    if plant == "daq":
+        recorded.append(DIAGNOSTICS)  # the bridge's watchdog and limits
+    if bit_observer:
+        recorded.append(BIT_ESTIMATE)
+    if mode == "lockstep":
+        recorded.append(CLOCK)
+    return {"readers": readers, "writers": writers, "nodes": nodes, "recorded": recorded}
+
+
+def setting(mapping):
+    """{topic: value} as a node setting: "TOPIC=VALUE,TOPIC=VALUE"."""
+    return ",".join(f"{topic}={value}" for topic, value in mapping.items())
+
+
+@user_boundary("rig_topics")
+def main(argv=None):
+    """rig_topics: the graph's topics as shell assignments (run_rig.sh evaluates them):
+    readers, writers and run_nodes as node settings, recorded_topics as words."""
+    parser = argparse.ArgumentParser(prog="rig_topics", description=main.__doc__)
+    parser.add_argument("--plant", choices=sorted(PLANT_NODES), default="sim")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument("--recorder", action="store_true", help="the run records a bag")
+    parser.add_argument("--bit-observer", action="store_true",
+                        help="the controller takes the bit speed from its observer")
+    args = parser.parse_args(argv)
+    graph = run_graph(args.plant, args.mode, args.recorder, args.bit_observer)
+    for name, value in (("readers", setting(graph["readers"])),
+                        ("writers", setting(graph["writers"])),
+                        ("run_nodes", ",".join(graph["nodes"])),
+                        ("recorded_topics", " ".join(graph["recorded"]))):
+        print(f"{name}={shlex.quote(value)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,98 @@
+"""The topic contract has one home (rig_core.topics): every other source names a topic
+through it, and run_rig.sh gets its graph's readers, writers and recorded topics from
+it (rig_topics)."""
+
+import re
+import subprocess
+
+import pytest
+
+from helpers import ROOT
+from rig_core import topics
+
+# Sources that may name a topic only through rig_core.topics: every tracked file but
+# the tests, the docs and the recorded reference outputs.
+SKIPPED = ("tests/", "bags/", "ros2_ws/")
+SKIPPED_SUFFIXES = (".md", ".png", ".mcap", ".csv", ".json")
+
+
+def sources():
+    names = subprocess.run(["git", "-C", str(ROOT), "ls-files"], capture_output=True,
+                           text=True, check=True).stdout.split()
+    return [n for n in names if not n.startswith(SKIPPED) and not n.endswith(SKIPPED_SUFFIXES)]
+
+
+def without_comments(path, text):
+    """Code and values only: comments of shell, YAML and Python go (prose may name a
+    topic; a value may not)."""
+    if path.endswith((".sh", ".yaml", ".yml", ".cfg")) or "/" not in path:
+        return "\n".join(re.sub(r"(^|\s)#.*$", "", line) for line in text.split("\n"))
+    return text
+
+
+def literal_places(topic):
+    """(file, line) of each place a source spells ``topic`` as a value: a quoted
+    string in Python, any mention outside comments in shell and YAML."""
+    places = []
+    quoted = re.compile(rf"""(["']){re.escape(topic)}\1""")
+    bare = re.compile(rf"{re.escape(topic)}(?![\w/])")
+    for name in sources():
+        path = ROOT / name
+        try:
+            text = path.read_text()
+        except (UnicodeDecodeError, IsADirectoryError, FileNotFoundError):
+            continue
+        pattern = quoted if name.endswith(".py") else bare
+        for number, line in enumerate(without_comments(name, text).split("\n"), 1):
+            if pattern.search(line):
+                places.append((name, number))
+    return places
+
+
+@pytest.mark.parametrize("topic", sorted(topics.TYPES))
+def test_each_topic_is_spelled_once_in_the_sources(topic):
+    places = literal_places(topic)
+    assert [name for name, _ in places] == ["rig_core/rig_core/topics.py"], places
+
+
+def test_the_check_finds_a_topic_spelled_outside_its_home(tmp_path, monkeypatch):
+    # the same scan, over a tree with one stray spelling in a script, finds it
+    (tmp_path / "scripts").mkdir()
+    (tmp_path / "scripts" / "x.sh").write_text("# /rig/encoders in a comment is prose\n"
+                                               "topics=(/rig/encoders)\n")
+    monkeypatch.setattr("test_topics.ROOT", tmp_path)
+    monkeypatch.setattr("test_topics.sources", lambda: ["scripts/x.sh"])
+    assert literal_places(topics.ENCODERS) == [("scripts/x.sh", 2)]
+
+
+# run_rig.sh's graph as its shell arithmetic had it before rig_topics (readers: the loop's
+# consumer + rig_monitor + the recorder; /clock twice for the recorder)
+BEFORE = {
+    ("sim", "lockstep", False, False):
+        "/rig/encoders=2,/rig/torque_command=2,/rig/motor_torque=2,/rig/bit_load=0,"
+        "/rig/controller_state=0,/clock=0,/rig/bit_estimate=0",
+    ("sim", "lockstep", True, True):
+        "/rig/encoders=3,/rig/torque_command=3,/rig/motor_torque=4,/rig/bit_load=1,"
+        "/rig/controller_state=1,/clock=2,/rig/bit_estimate=1",
+    ("daq", "realtime", True, False):
+        "/rig/encoders=3,/rig/torque_command=3,/rig/motor_torque=2,/rig/bit_load=1,"
+        "/rig/controller_state=1,/clock=2,/rig/bit_estimate=1",
+}
+
+
+@pytest.mark.parametrize("graph", sorted(BEFORE))
+def test_the_graphs_readers_are_those_run_rig_sh_counted(graph):
+    assert topics.setting(topics.run_graph(*graph)["readers"]) == BEFORE[graph]
+
+
+def test_rig_topics_prints_what_the_shell_evaluates():
+    script = ("eval \"$(python3 -m rig_core.topics --plant daq --mode lockstep --recorder)\"; "
+              "read -r -a t <<<\"$recorded_topics\"; "
+              "printf '%s\\n' \"$writers\" \"$run_nodes\" \"${#t[@]}\" \"${t[-1]}\"")
+    out = subprocess.run(["bash", "-c", script], capture_output=True, text=True, check=True,
+                         cwd=ROOT).stdout.split("\n")
+    assert out[0] == ("/rig/encoders=daq_bridge_node,/rig/torque_command=smc_controller_node,"
+                      "/rig/motor_torque=daq_bridge_node,/clock=daq_bridge_node")
+    assert out[1] == "rig_monitor,smc_controller_node,daq_bridge_node,rig_bag_recorder"
+    # the rig's five, the bridge's /diagnostics, /clock in lockstep
+    assert out[2:4] == ["7", "/clock"]
