@@ -169,6 +169,12 @@ def check(reports, facts):
             sent = in_run(_stamps(reports.get(writer), "published", topic))
             if len(sent):
                 expect(topic, writer, "recorder", sent, "messages")
+        # lockstep: log times are the stamps, written in their order (rig_bag record
+        # --log-time stamp), so that a replay plays them at the rig's own pace
+        late = reports.get("recorder", {}).get("written_out_of_order", 0)
+        if facts.time_mode == "lockstep" and late:
+            problems.append(f"the bag: the recorder wrote {late} message(s) behind a later "
+                            "log time (a replay in file order would play them late)")
     # rejected input: another writer on a run's topic, or a bad value
     for node, report in sorted(reports.items()):
         for topic, count in sorted(report.get("rejected_writer", {}).items()):

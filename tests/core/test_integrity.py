@@ -82,6 +82,20 @@ def test_the_recorder_must_have_every_message_of_the_run():
                                   "(first at 1 s into the run)"]
 
 
+@pytest.mark.parametrize("mode, complete", [("lockstep", False), ("realtime", True)])
+def test_a_lockstep_bag_written_out_of_log_time_order_is_named(mode, complete):
+    # (realtime log times are arrival times: there the recorder writes as they come)
+    full = {t: runs(range(N)) for t in ("/rig/encoders", "/rig/torque_command")}
+    full["/rig/motor_torque"] = runs(range(N + D))
+    runs_reports = reports(recorder=full)
+    runs_reports["recorder"]["written_out_of_order"] = 2
+    result = check(runs_reports, RunFacts(N, H, D, mode, recorder=True))
+    assert result["complete"] is complete
+    if not complete:
+        assert result["problems"] == ["the bag: the recorder wrote 2 message(s) behind a later "
+                                      "log time (a replay in file order would play them late)"]
+
+
 def test_rejected_writers_and_values_are_problems_and_foreign_nodes_warnings():
     extra = {"rig_sim_node": {"rejected_writer": {"/rig/motor_torque": 3},
                               "foreign_writers": {"/rig/motor_torque": ["/fault_injector"]}},
