@@ -41,6 +41,7 @@ LOOP_READERS = {"sim": {ENCODERS: 1, TORQUE_COMMAND: 1, MOTOR_TORQUE: 1},
                 "daq": {ENCODERS: 1, TORQUE_COMMAND: 1}}
 
 PLANT_NODES = {"sim": "rig_sim_node", "daq": "daq_bridge_node"}
+CONVERTER_NODES = {"sim": "actuator_node", "daq": "daq_bridge_node"}  # (the bridge: both)
 CONTROLLER_NODE = "smc_controller_node"
 MONITOR_NODE = "rig_monitor"
 RECORDER_NODE = "rig_bag_recorder"
@@ -62,7 +63,7 @@ def run_graph(plant="sim", mode="lockstep", recorder=False, bit_observer=False):
     recorded: the topics the recorder records
     """
     plant_node = PLANT_NODES[plant]
-    converter_node = "actuator_node" if plant == "sim" else plant_node
+    converter_node = CONVERTER_NODES[plant]
     observers = 2 if recorder else 1          # rig_monitor, the recorder
     extra = observers - 1                      # topics only the recorder reads
     loop = LOOP_READERS[plant]
@@ -74,8 +75,8 @@ def run_graph(plant="sim", mode="lockstep", recorder=False, bit_observer=False):
     writers = {ENCODERS: plant_node, TORQUE_COMMAND: CONTROLLER_NODE,
                MOTOR_TORQUE: converter_node, CLOCK: plant_node}
     nodes = [MONITOR_NODE, CONTROLLER_NODE, plant_node]
-    if plant == "sim":
-        nodes.append("actuator_node")
+    if converter_node != plant_node:
+        nodes.append(converter_node)
     if recorder:
         nodes.append(RECORDER_NODE)
     recorded = [ENCODERS, BIT_LOAD, TORQUE_COMMAND, MOTOR_TORQUE, CONTROLLER_STATE]
