@@ -9,8 +9,8 @@ from pathlib import Path
 
 from rig_core.model.sensors import EDGES_PER_PULSE, counts_per_revolution
 from rig_core.params import ParameterError, package_config, read_yaml
-from rig_core.params.fields import (NO_UNIT, TEXT, WHOLE, build, convert, one_of, positive,
-                                    setting, unknown)
+from rig_core.params.fields import (NO_UNIT, TEXT, WHOLE, build, convert, error, one_of,
+                                    positive, setting, unknown)
 
 BACKENDS = ("model", "nidaqmx")
 TERMINALS = ("DEFAULT", "RSE", "NRSE", "DIFF", "PSEUDO_DIFF")
@@ -141,23 +141,22 @@ def from_tree(tree, source="daq config"):
 def _check_consistency(config):
     s, c = config.safety, config.command
     if s.min_torque_nm > s.max_torque_nm:
-        raise ParameterError(f"safety.min_torque_nm = {s.min_torque_nm} N m: above "
-                             f"safety.max_torque_nm = {s.max_torque_nm} N m")
+        raise error("safety.min_torque_nm", s.min_torque_nm, "N m",
+                    f"above safety.max_torque_nm = {s.max_torque_nm} N m")
     if not s.min_torque_nm <= s.safe_torque_nm <= s.max_torque_nm:
-        raise ParameterError(f"safety.safe_torque_nm = {s.safe_torque_nm} N m: outside "
-                             f"[{s.min_torque_nm}, {s.max_torque_nm}] N m")
+        raise error("safety.safe_torque_nm", s.safe_torque_nm, "N m",
+                    f"outside [{s.min_torque_nm}, {s.max_torque_nm}] N m")
     for key in ("min_torque_nm", "max_torque_nm"):
         percent = c.percent(getattr(s, key))
         if not -100.0 <= percent <= 100.0:
-            raise ParameterError(f"safety.{key} = {getattr(s, key)} N m: {percent:.1f} % of "
-                                 f"command.full_scale_torque_nm = {c.full_scale_torque_nm} N m, "
-                                 "outside the converter's -100..100 %")
+            raise error(f"safety.{key}", getattr(s, key), "N m",
+                        f"{percent:.1f} % of command.full_scale_torque_nm = "
+                        f"{c.full_scale_torque_nm} N m, outside the converter's -100..100 %")
     for key, channel in [("load_cell.weight_on_bit", config.load_cell["weight_on_bit"]),
                          ("load_cell.torque_on_bit", config.load_cell["torque_on_bit"]),
                          ("torque_estimate", config.torque_estimate)]:
         if channel.min_v >= channel.max_v:
-            raise ParameterError(f"{key}.min_v = {channel.min_v} V: not below max_v = "
-                                 f"{channel.max_v} V")
+            raise error(f"{key}.min_v", channel.min_v, "V", f"not below max_v = {channel.max_v} V")
     if config.backend == "nidaqmx":
         for key, channel in [("load_cell.weight_on_bit", config.load_cell["weight_on_bit"].channel),
                              ("load_cell.torque_on_bit", config.load_cell["torque_on_bit"].channel),
@@ -165,7 +164,7 @@ def _check_consistency(config):
                              ("encoders.top_drive.counter", config.encoders["top_drive"].counter),
                              ("encoders.bit.counter", config.encoders["bit"].counter)]:
             if not channel:
-                raise ParameterError(f"{key} = '': the nidaqmx backend needs this channel")
+                raise error(key, channel, NO_UNIT, "the nidaqmx backend needs this channel")
 
 
 def default_path():
