@@ -8,7 +8,7 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
                           [--duration S] [--realtime] [--bag DIR] [--plant sim|daq]
                           [--daq-config FILE] [--dry-run] [--respawn] [--wrap NODE=COMMAND]
                           [--controller PKG/EXE | --controller-cmd 'COMMAND LINE']
-                          [--controller-node NAME] [--answer-timeout S]
+                          [--controller-node NAME] [--answer-timeout S] [--namespace NS]
                           [--json] [--out DIR] [--timeout S]
 
   --scenario NAME   fig3 (default), fig4a, fig4b, fig8a, fig8b, fig9, table2-a ... table2-f
@@ -58,6 +58,11 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
                     (lockstep then bounds the simulator's lead to 8 samples, for a
                     keep-last-10 reader). A sample left unanswered ends the run
                     (after --answer-timeout), exit 1, naming it
+  --namespace NS    run the whole rig in the ROS namespace NS (`-r __ns:=/NS` for every
+                    node): its topics are under it (NS/rig/..., and the
+                    diagnostics and clock), so a second rig runs beside the first on one domain
+                    (ROS_DOMAIN_ID=7 for both, one with --namespace rig2); the recorder
+                    and the monitor follow. The domain lock is per domain and namespace
   --answer-timeout S
                     lockstep: end the run with an error naming the sample whose answer
                     has not come after S wall seconds (default: 30 with a controller of
@@ -120,7 +125,7 @@ need() { [ $# -ge 2 ] && [ -n "$2" ] || die "$1 needs a value"; }
 
 scenario=fig3 duration="" mode=lockstep bag="" plant=sim json=0 out_dir="" timeout_s="" rt_priority=50
 daq_config="" dry_run=0 respawn=0
-controller_pkg="" controller_cmd="" controller_node="" answer_timeout=""
+controller_pkg="" controller_cmd="" controller_node="" answer_timeout="" namespace=/
 declare -A wrap=()
 rigctl_args=()
 while [ $# -gt 0 ]; do
@@ -149,6 +154,11 @@ while [ $# -gt 0 ]; do
                          die "--controller-node must be a ROS node name (letters, digits and _," \
                              "not starting with a digit), not '$2'"
                        controller_node=$2; shift 2 ;;
+    --namespace) need "$@"
+                 [[ "$2" =~ ^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*/?$ ]] ||
+                   die "--namespace must be a ROS namespace (names of letters, digits and _," \
+                       "not starting with a digit, joined by /), not '$2'"
+                 namespace=/${2#/}; namespace=${namespace%/}; shift 2 ;;
     --json) json=1; shift ;;
     --out) need "$@"; out_dir=$2; shift 2 ;;
     --timeout) need "$@"; timeout_s=$2; shift 2 ;;
@@ -218,10 +228,12 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 # file descriptor, so that a domain stays taken while any node of the run lives).
 lock_dir="${RIG_DOMAIN_LOCK_DIR:-/tmp/rig_ros_domains}"
 mkdir -p "$lock_dir" 2>/dev/null && chmod 1777 "$lock_dir" 2>/dev/null
-claim_domain() {  # claim_domain ID: true if this run now holds ID
-  { exec {domain_fd}<>"$lock_dir/$1.lock"; } 2>/dev/null || return 1
+# One lock per domain and namespace: rigs in two namespaces share no topic.
+lock_name() { if [ "$namespace" = / ]; then echo "$1.lock"; else echo "$1${namespace//\//_}.lock"; fi; }
+claim_domain() {  # claim_domain ID: true if this run now holds ID (in its namespace)
+  { exec {domain_fd}<>"$lock_dir/$(lock_name "$1")"; } 2>/dev/null || return 1
   if flock -n "$domain_fd"; then
-    echo "$$" >"$lock_dir/$1.lock"
+    echo "$$" >"$lock_dir/$(lock_name "$1")"
     return 0
   fi
   exec {domain_fd}>&-
@@ -231,8 +243,9 @@ if [ -n "${ROS_DOMAIN_ID:-}" ]; then
   [[ "$ROS_DOMAIN_ID" =~ ^[0-9]+$ ]] && [ "$ROS_DOMAIN_ID" -le 232 ] ||
     die "ROS_DOMAIN_ID must be a whole number 0..232, not '$ROS_DOMAIN_ID'"
   claim_domain "$ROS_DOMAIN_ID" || die "ROS_DOMAIN_ID=$ROS_DOMAIN_ID is held by another run on" \
-    "this host (run_rig.sh pid $(cat "$lock_dir/$ROS_DOMAIN_ID.lock" 2>/dev/null)): two runs on" \
-    "one domain cross-talk. Unset ROS_DOMAIN_ID to get a free one"
+    "this host in namespace $namespace (run_rig.sh pid $(cat "$lock_dir/$(lock_name \
+    "$ROS_DOMAIN_ID")" 2>/dev/null)): two runs in one namespace on one domain cross-talk." \
+    "Unset ROS_DOMAIN_ID to get a free one, or give --namespace"
 else
   # 1..100 (larger ids reach Linux's ephemeral ports), starting at a place of our own
   found=""
@@ -326,6 +339,9 @@ if [ $dry_run = 1 ]; then  # (nothing of it to keep, unless asked with --out)
 fi
 
 ros_args=(--ros-args --params-file "$run_dir/params.yaml" -p "time_mode:=$mode")
+ns_args=()
+[ "$namespace" = / ] || ns_args=(-r "__ns:=$namespace")
+ros_args+=("${ns_args[@]}")
 declare -A start_args=()
 launch() {  # launch NAME COMMAND [ARGS...], in its own process group, logging to NAME.log
   [ $interrupted = 0 ] || exit 130
@@ -352,11 +368,12 @@ grep -q "controller.bit_speed_source: observer" "$run_dir/params.yaml" && observ
 # The graph's topics (rig_core.topics, their one home): readers each topic must have
 # before its writer starts, the one writer each is taken from, the run's nodes, and
 # what the recorder records.
-graph_args=(--plant "$plant" --mode "$mode" --controller-node "$controller_node")
+graph_args=(--plant "$plant" --mode "$mode" --controller-node "$controller_node"
+            --namespace "$namespace")
 [ -n "$bag" ] && graph_args+=(--recorder)
 [ $observer = 1 ] && graph_args+=(--bit-observer)
 graph=$(ros2 run rig_core rig_topics "${graph_args[@]}") || die "rig_topics failed"
-eval "$graph"  # readers, writers, run_nodes, recorded_topics
+eval "$graph"  # readers, writers, run_nodes, recorded_topics, recorder_clock_remap
 if [ -n "$bag" ]; then
   revision=$(git -C "$root" describe --always --dirty 2>/dev/null || echo unknown)
   read -r -a topics <<<"$recorded_topics"
@@ -368,6 +385,9 @@ if [ -n "$bag" ]; then
   # lockstep: log times are sim time, so that a replay runs at the rig's own pace
   [ "$mode" = lockstep ] && record_args+=(--use-sim-time --log-time stamp)
   record_args+=(--topics "${topics[@]}")
+  # in the rig's namespace (its report names the topics as the contract does), its
+  # sim time from the rig's clock
+  [ "$namespace" = / ] || record_args+=(--ros-args "${ns_args[@]}" -r "$recorder_clock_remap")
   [ $interrupted = 0 ] || exit 130
   recorder_prefix=()
   [ -n "${priority[recorder]:-}" ] && recorder_prefix=(chrt -f "${priority[recorder]}")
@@ -418,7 +438,8 @@ else
   start daq_bridge_node daq_bridge_node daq_bridge_node -p "expected_readers:=$readers" \
     -p "expected_writers:=$writers" -p "$(report daq_bridge_node)" "${daq_args[@]}"
 fi
-echo "run_rig.sh: $scenario, $mode, plant $plant, ROS_DOMAIN_ID=$ROS_DOMAIN_ID; logs in $run_dir" >&2
+echo "run_rig.sh: $scenario, $mode, plant $plant, ROS_DOMAIN_ID=$ROS_DOMAIN_ID," \
+  "namespace $namespace; logs in $run_dir" >&2
 
 # The run ends when the plant has run every sample (it stops itself) or is stopped
 # (Ctrl-C, --timeout); any other node that stops before is a failure (rig_monitor may

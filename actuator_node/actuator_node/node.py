@@ -55,7 +55,7 @@ class ActuatorNode(Node):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE)
         self.qos = qos = contract.rig_qos()
-        self.writers = expected_writers(self.settings["expected_writers"])
+        self.writers = expected_writers(self.settings["expected_writers"], self.get_namespace())
         self.inbox = Inbox(self, self.writers)
         self.model = self.params.converter_model()
         # the kernel, loaded now, called without numba's dispatch (rig_core._jit.direct)
@@ -204,7 +204,7 @@ class ActuatorNode(Node):
             if controller is None:
                 return True
             return any(f"{i.node_namespace.rstrip('/')}/{i.node_name}" == controller
-                       for i in self.get_publishers_info_by_topic(contract.TORQUE_COMMAND))
+                       for i in self.get_publishers_info_by_topic(subscription.topic_name))
         while not there():
             if not self.inbox.ok():
                 return False

@@ -137,8 +137,8 @@ class Recorder(Node):
         self.recorded = {}        # topic -> has a header
         self.stamps = {}          # stamped topic -> the stamps written
         self.before_clock = 0
-        self.order = (StampOrder(STAMP_ORDER_WINDOW_NS, contract.STAMPED_TOPICS.intersection(
-            args.topics or ())) if args.log_time == "stamp" else None)
+        self.order = (StampOrder(STAMP_ORDER_WINDOW_NS, {
+            t for t in args.topics or () if self.stamped(t)}) if args.log_time == "stamp" else None)
         self.next_discovery = 0.0
         self.stopping = False
 
@@ -146,6 +146,11 @@ class Recorder(Node):
         values = {"bag": self.args.output, "unflushed_messages": self.writer.unflushed,
                   **{f"recorded {t.name}": t.message_count for t in self.writer.topics.values()}}
         return "ok", "recording", values
+
+    def stamped(self, topic):
+        """Does a message of ``topic`` carry a sample instant? (the rig's topics and its
+        clock, in the recorder's namespace: run_rig.sh --namespace)"""
+        return self.inbox.contract_name(topic) in contract.STAMPED_TOPICS
 
     def wanted(self, topic):
         return self.args.all or topic in self.args.topics
@@ -166,7 +171,7 @@ class Recorder(Node):
                                         once=True)
                 continue
             offered = [p.qos_profile for p in publishers]
-            if topic in contract.STAMPED_TOPICS:
+            if self.stamped(topic):
                 self.stamps[topic] = set()
             qos = (contract.observer_qos() if self.args.best_effort
                    else bag_qos.subscription_for(offered))
@@ -185,14 +190,14 @@ class Recorder(Node):
 
     def record(self, topic, data):
         # the leading stamp (header.stamp, or /clock's value), read once per message
-        stamp = contract.raw_stamp(data) if self.recorded[topic] or topic == contract.CLOCK \
+        stamp = contract.raw_stamp(data) if self.recorded[topic] or self.stamped(topic) \
             else None
         stamps = self.stamps.get(topic)
         if stamps is not None:  # (written now, or held and written at the latest at close)
             if self.order is not None or self.clock_started:
                 stamps.add(stamp)
         if self.order is not None:
-            self.order.add(topic, data, stamp if topic in contract.STAMPED_TOPICS else None)
+            self.order.add(topic, data, stamp if self.stamped(topic) else None)
             for message in self.order.ready():
                 self.writer.write(*message)
             return
@@ -219,9 +224,10 @@ class Recorder(Node):
         self.stopping = True
 
     def report(self):
-        """The stamps written per topic, as run_rig.sh's check reads them."""
-        return {"node": "recorder", "received_stamps": {t: stamp_runs(s) for t, s in
-                                                        self.stamps.items()},
+        """The stamps written per topic, as run_rig.sh's check reads them (by the
+        contract's names: those of a rig in our namespace without it)."""
+        return {"node": "recorder", "received_stamps": {self.inbox.contract_name(t): stamp_runs(s)
+                                                        for t, s in self.stamps.items()},
                 "recorded": {t.name: t.message_count for t in self.writer.topics.values()},
                 "written_out_of_order": self.order.late if self.order is not None else 0}
 

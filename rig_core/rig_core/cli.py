@@ -3,6 +3,7 @@
 import argparse
 import contextlib
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -11,6 +12,8 @@ import numpy as np
 
 from rig_core import params as rig_params
 from rig_core.boundary import UserError, user_boundary
+from rig_core.model.controller import live_changes
+from rig_core.params import ParameterError, parse_set
 from rig_core.study import scenarios as rig_scenarios
 from rig_core.study.metrics import json_safe
 
@@ -94,10 +97,43 @@ def _naming_file(path):
         raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
 
 
+def _change(text):
+    """argparse type: T:SECTION.KEY=VALUE -> (T s, key, value read as YAML)."""
+    when, sep, assignment = text.partition(":")
+    try:
+        t_s = float(when)
+    except ValueError:
+        t_s = math.nan
+    if not sep or not t_s >= 0 or not math.isfinite(t_s):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected T:SECTION.KEY=VALUE with T >= 0 s, "
+                                         "e.g. 20:controller.omega_d=5")
+    try:
+        key, value = parse_set(assignment)
+        live_changes({key: value})
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
+    return t_s, key, value
+
+
+def change_samples(changes, params):
+    """[(T, key, value)] -> [(sample k, {key: value})], each from the first sample at
+    or after T, validated (the run's parameters with the change)."""
+    h = params.run.sample_period_s
+    out = []
+    for t_s, key, value in changes:
+        params = params.replace({key: value})  # (raises ParameterError naming it)
+        out.append((math.ceil(t_s / h - 1e-9), {key: value}))
+    return out
+
+
 def cmd_simulate(args):
     from rig_core.study.simulate import COLUMNS, evaluate
     scenario, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
-    run, m = evaluate(scenario, params)
+    changes = list(args.changes)
+    if args.changes_from:
+        from rig_core.bag.rig_runs import parameter_changes
+        changes += parameter_changes(args.changes_from)
+    run, m = evaluate(scenario, params, change_samples(changes, params))
     if args.csv:
         with _naming_file(args.csv):
             np.savetxt(args.csv, run.table(), delimiter=",", header=",".join(COLUMNS),
@@ -412,6 +448,14 @@ def build_parser():
     p.add_argument("--csv", metavar="FILE", help="write every sample as CSV")
     p.add_argument("--plot", metavar="FILE.png", type=_figure_path,
                    help="write a paper-style figure")
+    p.add_argument("--change", action="append", default=[], type=_change, dest="changes",
+                   metavar="T:SECTION.KEY=VALUE",
+                   help="set a live parameter of the controller (the set-point, lambda, the "
+                        "law's gains) from the first sample at or after T s, as `ros2 param "
+                        "set` on smc_controller_node does; repeatable")
+    p.add_argument("--changes-from", metavar="BAG",
+                   help="the live parameter changes a recorded run applied "
+                        "(/rig/parameter_changes), to run its samples offline")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("reproduce", help="every scenario: figures, results.md, results.json")

@@ -25,7 +25,7 @@ import json
 import numpy as np
 
 from rig_core.topics import (BIT_ESTIMATE, BIT_LOAD, CLOCK, CONTROLLER_NODE, CONTROLLER_STATE,
-                             ENCODERS, MOTOR_TORQUE, TORQUE_COMMAND)
+                             ENCODERS, MOTOR_TORQUE, PARAMETER_CHANGES, TORQUE_COMMAND)
 
 EXIT_INCOMPLETE = 3
 OBSERVERS = ("rig_monitor", "recorder")
@@ -197,7 +197,8 @@ def check(reports, facts):
     # what only the recorder reads
     if facts.recorder:
         for topic, writer in ((BIT_LOAD, facts.plant_node), (CONTROLLER_STATE, controller),
-                              (BIT_ESTIMATE, controller), (CLOCK, facts.plant_node)):
+                              (BIT_ESTIMATE, controller), (CLOCK, facts.plant_node),
+                              (PARAMETER_CHANGES, controller)):
             sent = in_run(_stamps(reports.get(writer), "published", topic))
             if len(sent):
                 expect(topic, writer, "recorder", sent, "messages")

@@ -5,6 +5,15 @@ code (rig_ros.contract: QoS, stamps, conversions), the bag tools and run_rig.sh
 
 No ROS in here: rig_core reads bags without it, and run_rig.sh asks before any node
 starts.
+
+Namespaces: the names below are the contract's, as a rig in the root namespace has them.
+The nodes create every topic by its relative name (``relative``: rig/encoders,
+diagnostics, clock), so a rig started in a namespace (``-r __ns:=/rig2``, run_rig.sh
+--namespace rig2) has them under it (/rig2/rig/encoders, /rig2/diagnostics,
+/rig2/clock) and two rigs share a domain without sharing a topic - as turtlesim's
+turtle1/cmd_vel does. Reports, settings and the run check keep the contract's names;
+bags hold what was on the wire, and the bag readers take the rig's namespace off
+(``bag_namespace``).
 """
 
 import argparse
@@ -20,19 +29,26 @@ TORQUE_COMMAND = "/rig/torque_command"
 MOTOR_TORQUE = "/rig/motor_torque"
 CONTROLLER_STATE = "/rig/controller_state"
 BIT_ESTIMATE = "/rig/bit_estimate"
+# The controller's live parameters as it applied them (a `ros2 param set`): stamped
+# with the sample they apply from (rcl_interfaces' ParameterEvent, as /parameter_events
+# carries them, but on the rig's time line).
+PARAMETER_CHANGES = "/rig/parameter_changes"
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
+
+ROOT_NAMESPACE = "/"
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 TYPES = {ENCODERS: JOINT_STATE, BIT_LOAD: WRENCH_STAMPED, TORQUE_COMMAND: WRENCH_STAMPED,
          MOTOR_TORQUE: WRENCH_STAMPED, CONTROLLER_STATE: JOINT_STATE, BIT_ESTIMATE: JOINT_STATE,
-         CLOCK: "rosgraph_msgs/msg/Clock", DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"}
+         CLOCK: "rosgraph_msgs/msg/Clock", DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
+         PARAMETER_CHANGES: "rcl_interfaces/msg/ParameterEvent"}
 # The rig's own topics (a run's samples, commands and internals), as a bag holds them.
 RIG_TOPICS = (ENCODERS, BIT_LOAD, TORQUE_COMMAND, MOTOR_TORQUE, CONTROLLER_STATE, BIT_ESTIMATE)
 # Topics whose messages carry a sample instant (header.stamp; /clock its clock): the
 # run's check (rig_core.integrity) compares the stamps each node sent and received.
-STAMPED_TOPICS = frozenset({*RIG_TOPICS, CLOCK})
+STAMPED_TOPICS = frozenset({*RIG_TOPICS, CLOCK, PARAMETER_CHANGES})
 
 # Readers in the loop of each topic it carries, per plant: the controller reads the
 # samples, the converter the commands, the simulator the motor torque (the DAQ bridge
@@ -87,7 +103,8 @@ def run_graph(plant="sim", mode="lockstep", recorder=False, bit_observer=False,
         nodes.append(converter_node)
     if recorder:
         nodes.append(RECORDER_NODE)
-    recorded = [ENCODERS, BIT_LOAD, TORQUE_COMMAND, MOTOR_TORQUE, CONTROLLER_STATE]
+    recorded = [ENCODERS, BIT_LOAD, TORQUE_COMMAND, MOTOR_TORQUE, CONTROLLER_STATE,
+                PARAMETER_CHANGES]
     if plant == "daq":
         recorded.append(DIAGNOSTICS)  # the bridge's watchdog and limits
     if bit_observer:
@@ -95,6 +112,51 @@ def run_graph(plant="sim", mode="lockstep", recorder=False, bit_observer=False,
     if mode == "lockstep":
         recorded.append(CLOCK)
     return {"readers": readers, "writers": writers, "nodes": nodes, "recorded": recorded}
+
+
+def relative(topic):
+    """The name a node creates ``topic`` (a contract name) by: resolved in its namespace."""
+    return topic.lstrip("/")
+
+
+def clean_namespace(namespace):
+    """"rig2", "/rig2/", "" -> "/rig2", "/rig2", "/" (a ROS namespace, absolute)."""
+    parts = [p for p in (namespace or "").strip().split("/") if p]
+    return "/" + "/".join(parts)
+
+
+def valid_namespace(namespace):
+    """A ROS namespace: tokens of letters, digits and _ (none starting with a digit)."""
+    parts = [p for p in (namespace or "").strip().split("/") if p]
+    return all(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", p) for p in parts)
+
+
+def in_namespace(name, namespace):
+    """A contract topic or node name as it resolves in ``namespace``:
+    ENCODERS in /rig2 is /rig2/rig/encoders; the root namespace keeps it."""
+    prefix = clean_namespace(namespace).rstrip("/")
+    return f"{prefix}/{name.lstrip('/')}"
+
+
+def contract_name(resolved, namespace):
+    """The contract's name of a topic resolved in ``namespace`` (/rig2/rig/encoders in
+    /rig2: ENCODERS); a name outside the namespace is returned as it is."""
+    prefix = clean_namespace(namespace).rstrip("/")
+    if prefix and resolved.startswith(prefix + "/"):
+        return resolved[len(prefix):]
+    return resolved
+
+
+def bag_namespace(topic_names):
+    """The namespace of the rig whose topics a bag holds: "/" for /rig/encoders,
+    "/rig2" for /rig2/rig/encoders; None if it holds none of the rig's topics.
+    Raises ValueError if it holds two rigs' (name the one to read)."""
+    found = sorted({name[:-len(suffix)] or ROOT_NAMESPACE for name in topic_names
+                    for suffix in (ENCODERS, TORQUE_COMMAND) if name.endswith(suffix)})
+    if len(found) > 1:
+        raise ValueError("it holds the topics of " + str(len(found)) + " rigs (namespaces "
+                         + ", ".join(found) + "): record one rig per bag")
+    return found[0] if found else None
 
 
 def valid_node_name(name):
@@ -119,7 +181,12 @@ def main(argv=None):
                         help="the controller takes the bit speed from its observer")
     parser.add_argument("--controller-node", default=CONTROLLER_NODE, metavar="NAME",
                         help="the controller's ROS node name (default %(default)s)")
+    parser.add_argument("--namespace", default=ROOT_NAMESPACE, metavar="NS",
+                        help="the rig's ROS namespace: recorded_topics are in it (the node "
+                             "settings keep the contract's names; each node resolves them)")
     args = parser.parse_args(argv)
+    if not valid_namespace(args.namespace):
+        parser.error(f"--namespace {args.namespace!r}: not a ROS namespace")
     if not valid_node_name(args.controller_node):
         parser.error(f"--controller-node {args.controller_node!r}: not a ROS node name (letters, "
                      "digits and _, not starting with a digit)")
@@ -128,7 +195,10 @@ def main(argv=None):
     for name, value in (("readers", setting(graph["readers"])),
                         ("writers", setting(graph["writers"])),
                         ("run_nodes", ",".join(graph["nodes"])),
-                        ("recorded_topics", " ".join(graph["recorded"]))):
+                        ("recorded_topics", " ".join(in_namespace(t, args.namespace)
+                                                     for t in graph["recorded"])),
+                        # the recorder's sim time (rclpy's reader of /clock) from the rig's
+                        ("recorder_clock_remap", f"{CLOCK}:={in_namespace(CLOCK, args.namespace)}")):
         print(f"{name}={shlex.quote(value)}")
     return 0
 

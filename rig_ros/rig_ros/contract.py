@@ -38,8 +38,8 @@ from rig_core import plausibility
 from rig_core.model.controller import LAWS
 # The names (and types) have their home in rig_core.topics, which has no ROS.
 from rig_core.topics import (BIT_ESTIMATE, BIT_LOAD, CLOCK, CONTROLLER_STATE,
-                             DIAGNOSTICS, ENCODERS, MOTOR_TORQUE, STAMPED_TOPICS,
-                             TORQUE_COMMAND)
+                             DIAGNOSTICS, ENCODERS, MOTOR_TORQUE, PARAMETER_CHANGES,
+                             STAMPED_TOPICS, TORQUE_COMMAND)
 # CDR: a 4-byte encapsulation header, then the stamp (header.stamp, or Clock's clock).
 _CDR_STAMP = struct.Struct("<iI")
 
@@ -94,6 +94,18 @@ def observer_qos():
                       durability=DurabilityPolicy.VOLATILE)
 
 
+def parameter_change_msg(stamp_ns, node_name, changes):
+    """/rig/parameter_changes: the live parameters ({key: value}, the core's form: None
+    for a rule or a plant's value) a node applies from the sample stamped ``stamp_ns``."""
+    from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
+    msg = ParameterEvent(stamp=to_stamp(stamp_ns), node=node_name)
+    for key, value in changes.items():
+        msg.changed_parameters.append(Parameter(name=key, value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE,
+            double_value=math.nan if value is None else float(value))))
+    return msg
+
+
 def sample_period_ns(sample_period_s):
     """h in integer nanoseconds; stamps are k * h_ns exactly."""
     period_ns = round(sample_period_s * NS_PER_S)
@@ -112,12 +124,15 @@ def from_stamp(stamp):
 
 
 def stamp_of(msg):
-    """A stamped topic's message's instant (ns): header.stamp, or a Clock's clock (of a
-    serialized message too: raw_stamp)."""
+    """A stamped topic's message's instant (ns): header.stamp, a Clock's clock or a
+    ParameterEvent's stamp (of a serialized message too: raw_stamp; each is the first
+    field)."""
     if isinstance(msg, bytes):
         return raw_stamp(msg)
     header = getattr(msg, "header", None)
-    return from_stamp(header.stamp if header is not None else msg.clock)
+    if header is not None:
+        return from_stamp(header.stamp)
+    return from_stamp(msg.clock if hasattr(msg, "clock") else msg.stamp)
 
 
 def raw_stamp(data):

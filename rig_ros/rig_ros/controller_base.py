@@ -35,6 +35,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from rig_core import boundary
+from rig_core.topics import CONTROLLER_STATE, ENCODERS, TORQUE_COMMAND, relative
 from rig_core.model.schedule import controller_on_at, switch_samples
 from rig_core.params import ParameterError
 from rig_ros import contract, parameters
@@ -72,8 +73,9 @@ class RigController(Node):
         self.switches = switch_samples(self.params.controller.on_intervals_s, self.h_s)
         self.open_loop_torque_nm = self.params.controller.open_loop_torque_nm
         qos = contract.rig_qos()
-        self.command_pub = self.create_publisher(WrenchStamped, contract.TORQUE_COMMAND, qos)
-        self.state_pub = self.create_publisher(JointState, contract.CONTROLLER_STATE, qos)
+        # relative names: the rig's topics in this node's namespace (rig_core.topics)
+        self.command_pub = self.create_publisher(WrenchStamped, relative(TORQUE_COMMAND), qos)
+        self.state_pub = self.create_publisher(JointState, relative(CONTROLLER_STATE), qos)
         self.qos = qos
         self.answers = {}          # stamp ns -> torque N m sent, the last KEPT_ANSWERS
         self.last_torque_nm = self.open_loop_torque_nm
@@ -98,10 +100,10 @@ class RigController(Node):
             count = publisher.get_subscription_count()
             return count >= self.count_subscribers(topic)
         while rclpy.ok() and not (self.command_pub.get_subscription_count() >= 1
-                                  and matched(self.command_pub, contract.TORQUE_COMMAND)
-                                  and matched(self.state_pub, contract.CONTROLLER_STATE)):
+                                  and matched(self.command_pub, relative(TORQUE_COMMAND))
+                                  and matched(self.state_pub, relative(CONTROLLER_STATE))):
             rclpy.spin_once(self, timeout_sec=READER_POLL_S)
-        self.create_subscription(JointState, contract.ENCODERS, self.on_sample, self.qos)
+        self.create_subscription(JointState, relative(ENCODERS), self.on_sample, self.qos)
 
     def sample_of(self, msg):
         stamp = contract.from_stamp(msg.header.stamp)

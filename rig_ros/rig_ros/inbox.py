@@ -25,6 +25,7 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from rig_core import topics
 from rig_core.integrity import stamp_runs
 
 from . import contract
@@ -73,8 +74,9 @@ class _Publisher:
 
     def __init__(self, publisher, inbox):
         self._publisher, self._inbox = publisher, inbox
+        self.contract_topic = inbox.contract_name(publisher.topic_name)
         self.published = 0
-        self.stamps = set() if publisher.topic_name in contract.STAMPED_TOPICS else None
+        self.stamps = set() if self.contract_topic in contract.STAMPED_TOPICS else None
         self._readers, self._readers_look_s = 0, 0.0
 
     def has_readers(self):
@@ -120,12 +122,13 @@ class _Inlet:
     """One subscription as the inbox drains it: its handler, how its messages are
     taken (with the writer's GID when it has a gate) and its counts."""
 
-    def __init__(self, subscription, handler, gate):
+    def __init__(self, subscription, handler, gate, contract_topic):
         self.subscription, self.handler, self.gate = subscription, handler, gate
-        self.topic = subscription.topic_name
+        self.topic = subscription.topic_name     # as resolved (the graph's name)
+        self.contract_topic = contract_topic     # as the contract and the reports name it
         self.taker = Taker(subscription) if gate is not None else None
         self.received = 0  # messages handed to the handler
-        self.stamps = set() if self.topic in contract.STAMPED_TOPICS else None
+        self.stamps = set() if contract_topic in contract.STAMPED_TOPICS else None
         self.stamp_of = contract.raw_stamp if subscription.raw else contract.stamp_of
         # writers the graph does not name yet: GID -> (first seen, [messages])
         self.unresolved = {}
@@ -147,8 +150,13 @@ class _Inlet:
 class Inbox:
     def __init__(self, node, expected_writers=None):
         """``expected_writers``: {topic: node name} of the writers this node takes each
-        topic from (e.g. {contract.ENCODERS: "/rig_sim_node"}); other topics from any."""
+        topic from (e.g. {contract.ENCODERS: "/rig_sim_node"}); other topics from any.
+
+        Topics are named as the contract names them (rig_core.topics: /rig/encoders) and
+        resolved in the node's namespace (/rig2/rig/encoders under /rig2); any other
+        name is taken as it is. Reports name them as the contract does."""
         self._node = node
+        self._namespace = node.get_namespace()
         self._group = _InboxGroup()
         self._inlets = []
         self._publishers = []
@@ -169,11 +177,20 @@ class Inbox:
         except (ExternalShutdownException, KeyboardInterrupt):
             pass
 
+    def resolve(self, topic):
+        """The name to create ``topic`` by: a contract name relative (it resolves in the
+        node's namespace), any other as it is."""
+        return topics.relative(topic) if topic in topics.TYPES else topic
+
+    def contract_name(self, resolved):
+        """A resolved topic name as the contract names it (the namespace taken off)."""
+        return topics.contract_name(resolved, self._namespace)
+
     def publisher(self, msg_type, topic, qos):
         """Create a publisher whose QoS-event handlers the executor leaves alone
         (waiting on them woke the service thread at every publish), and whose publish()
         waits out a full history (see _Publisher)."""
-        publisher = _Publisher(self._node.create_publisher(msg_type, topic, qos,
+        publisher = _Publisher(self._node.create_publisher(msg_type, self.resolve(topic), qos,
                                                            callback_group=self._group), self)
         self._publishers.append(publisher)
         return publisher
@@ -181,8 +198,8 @@ class Inbox:
     def subscribe(self, msg_type, topic, handler, qos, raw=False):
         """Create a subscription whose messages go to handler(msg), in order
         (serialized bytes with raw=True)."""
-        subscription = self._node.create_subscription(msg_type, topic, handler, qos,
-                                                      callback_group=self._group, raw=raw)
+        subscription = self._node.create_subscription(msg_type, self.resolve(topic), handler,
+                                                      qos, callback_group=self._group, raw=raw)
         self.adopt()
         return subscription
 
@@ -194,9 +211,10 @@ class Inbox:
         for subscription in self._node.subscriptions:
             if id(subscription) not in known:
                 subscription.callback_group = self._group
-                expected = self._expected_writers.get(subscription.topic_name)
+                name = self.contract_name(subscription.topic_name)
+                expected = self._expected_writers.get(name)
                 gate = WriterGate(subscription.topic_name, [expected]) if expected else None
-                self._inlets.append(_Inlet(subscription, subscription.callback, gate))
+                self._inlets.append(_Inlet(subscription, subscription.callback, gate, name))
                 self._wait_set = None
         for waitable in self._node.waitables:
             waitable.callback_group = self._group
@@ -205,7 +223,7 @@ class Inbox:
         """Call hook(msg) before the handler of every message on ``topic`` (e.g. to
         know that sim time has started)."""
         for inlet in self._inlets:
-            if inlet.topic == topic:
+            if topic in (inlet.topic, inlet.contract_topic):
                 def tapped(msg, handler=inlet.handler):
                     hook(msg)
                     handler(msg)
@@ -295,7 +313,7 @@ class Inbox:
     def writer_problems(self):
         """{topic: (messages rejected, second writers)} of the topics whose gate
         rejected anything."""
-        return {inlet.topic: (inlet.gate.rejected, inlet.gate.second_writers)
+        return {inlet.contract_topic: (inlet.gate.rejected, inlet.gate.second_writers)
                 for inlet in self._inlets
                 if inlet.gate is not None and (inlet.gate.rejected or inlet.gate.second_writers)}
 
@@ -305,20 +323,21 @@ class Inbox:
         published, received, rejected, second, foreign = {}, {}, {}, {}, {}
         published_stamps, received_stamps = {}, {}
         for publisher in self._publishers:
-            topic = publisher.topic_name
+            topic = publisher.contract_topic
             published[topic] = published.get(topic, 0) + publisher.published
             if publisher.stamps is not None:
                 published_stamps[topic] = stamp_runs(publisher.stamps)
         for inlet in self._inlets:
-            received[inlet.topic] = inlet.received
+            topic = inlet.contract_topic
+            received[topic] = inlet.received
             if inlet.stamps is not None:
-                received_stamps[inlet.topic] = stamp_runs(inlet.stamps)
+                received_stamps[topic] = stamp_runs(inlet.stamps)
             if inlet.gate is not None:
-                rejected[inlet.topic] = inlet.gate.rejected
-                second[inlet.topic] = inlet.gate.second_writers
+                rejected[topic] = inlet.gate.rejected
+                second[topic] = inlet.gate.second_writers
                 names = sorted({n or "?" for n in inlet.gate.foreign.values() if n})
                 if names:
-                    foreign[inlet.topic] = names
+                    foreign[topic] = names
         return {"published": published, "received": received, "rejected_writer": rejected,
                 "second_writers": second, "foreign_writers": foreign,
                 "published_stamps": published_stamps, "received_stamps": received_stamps}

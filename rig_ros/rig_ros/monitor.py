@@ -22,6 +22,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from rig_core import topics
 from rig_core.study import scenarios
 from rig_core.study.metrics import json_safe
 from rig_core.study.simulate import scenario_metrics
@@ -54,7 +55,7 @@ class RigMonitor(Node):
         self.motor_column = [None] * self.n
         self.first_stamp = 0 if self.settings["time_mode"] == "lockstep" else None
         self.counts = {"encoders": 0, "commands": 0, "motor": 0, "outside": 0, "rejected": 0}
-        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
+        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"], self.get_namespace()))
         self.diagnostics = Diagnostics(self, self.inbox, self.status,
                                        self.settings["diagnostics_period_s"])
         # (serialized: see contract, "serialized messages")
@@ -63,7 +64,7 @@ class RigMonitor(Node):
                              raw=True)
         self.inbox.subscribe(WrenchStamped, contract.MOTOR_TORQUE, self.on_motor, qos, raw=True)
         self.started = self.last = None
-        self.run_nodes = {f"/{n.strip().lstrip('/')}" for n in
+        self.run_nodes = {topics.in_namespace(n.strip(), self.get_namespace()) for n in
                           self.settings["run_nodes"].split(",") if n.strip()}
         self.foreign_nodes = set()
         self.next_graph_look_s = 0.0
@@ -137,12 +138,15 @@ class RigMonitor(Node):
                 else {}, "foreign_nodes": sorted(self.foreign_nodes)}
 
     def look_at_graph(self, now=False):
-        """Nodes on our ROS domain that are not of this run, and run nodes twice there
-        (another run on the same domain), once a second (``now``: at once)."""
+        """Nodes in our namespace on our ROS domain that are not of this run, and run
+        nodes twice there (another run on the same domain and namespace), once a second
+        (``now``: at once). Nodes of other namespaces are other rigs' (run_rig.sh
+        --namespace) or other applications': their topics are not ours."""
         if not self.run_nodes or (time.monotonic() < self.next_graph_look_s and not now):
             return
         self.next_graph_look_s = time.monotonic() + self.settings["graph_check_period_s"]
-        names = [f"{ns.rstrip('/')}/{name}" for name, ns in self.get_node_names_and_namespaces()]
+        names = [f"{ns.rstrip('/')}/{name}" for name, ns in self.get_node_names_and_namespaces()
+                 if topics.clean_namespace(ns) == topics.clean_namespace(self.get_namespace())]
         found = {n for n in names if n not in self.run_nodes and not n.startswith("/_")}
         found |= {f"{n} (twice: another run on this domain, or a restarted node whose "
                   "predecessor has not left yet)" for n in set(names) if names.count(n) > 1}

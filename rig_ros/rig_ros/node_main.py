@@ -18,7 +18,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
 from rig_core import boundary, topics
-from rig_core.params import ParameterError, flatten, read_yaml
+from rig_core.params import ParameterError, flatten
+
+from .parameters import params_file_groups
 
 # Wall-clock seconds before a node says what it is waiting for.
 PATIENCE_S = 5.0
@@ -141,21 +143,10 @@ def watch_run_script(stop, name):
 def check_params_files(argv):
     """Read every --params-file of the command line as rcl will, but say what is wrong
     by key: rcl reports only a line ("No value at line 3")."""
-    files = [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--params-file"]
-    for path in files:
-        tree = read_yaml(path, f"--params-file {path}", "params file")
-        if not isinstance(tree, dict) or not tree:
-            raise ParameterError(f"--params-file {path}: no parameters in it (a ROS 2 params "
-                                 "file is a mapping: NODE_OR_/**: {ros__parameters: {...}})")
-        for node_name, group in tree.items():
-            parameters = group.get("ros__parameters") if isinstance(group, dict) else None
-            if not isinstance(parameters, dict):
-                raise ParameterError(f"--params-file {path}: {node_name} has no ros__parameters "
-                                     "mapping")
-            for key, value in flatten(parameters).items():
-                if value is None:
-                    raise ParameterError(f"{key}: no value (in --params-file {path}, "
-                                         f"{node_name})")
+    for path, node_name, parameters in params_file_groups(argv):
+        for key, value in flatten(parameters).items():
+            if value is None:
+                raise ParameterError(f"{key}: no value (in --params-file {path}, {node_name})")
 
 
 def shutdown():
@@ -210,23 +201,25 @@ def expected_readers(setting, plant="sim"):
     return readers
 
 
-def expected_writers(setting):
+def expected_writers(setting, namespace=topics.ROOT_NAMESPACE):
     """"/a=node1,/b=node2" -> {"/a": "/node1", "/b": "/node2"} (the expected_writers
-    setting: the node each topic is taken from; fully qualified names)."""
+    setting: the node each topic is taken from, as fully qualified names: a relative
+    node name is in ``namespace``, the taking node's own, as the rig's topics are)."""
     writers = {}
     for item in filter(None, (part.strip() for part in setting.split(","))):
         topic, sep, name = item.partition("=")
         if not sep or not name.strip() or not topic.strip().startswith("/"):
             raise ParameterError(f"expected_writers = {setting!r}: expected TOPIC=NODE,TOPIC=NODE")
         name = name.strip()
-        writers[topic.strip()] = name if name.startswith("/") else f"/{name}"
+        writers[topic.strip()] = name if name.startswith("/") else topics.in_namespace(name,
+                                                                                    namespace)
     return writers
 
 
 def wait_for_all_readers(node, publishers, setting, plant="sim"):
     """wait_for_readers for each publisher, as many as the expected_readers setting says."""
     readers = expected_readers(setting, plant)
-    return all(wait_for_readers(node, p, readers.get(p.topic_name, 0)) for p in publishers)
+    return all(wait_for_readers(node, p, readers.get(p.contract_topic, 0)) for p in publishers)
 
 
 def settle(node, seconds):

@@ -42,7 +42,7 @@ class RigSimNode(Node):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE)
         qos = contract.rig_qos()
-        self.writers = expected_writers(self.settings["expected_writers"])
+        self.writers = expected_writers(self.settings["expected_writers"], self.get_namespace())
         self.inbox = Inbox(self, self.writers)
         self.lockstep = self.settings["time_mode"] == "lockstep"
         self.h_s = self.params.run.sample_period_s

@@ -12,7 +12,15 @@ the observer (rig_core.model.controller), which also needs /rig/motor_torque: sa
 
 Switching: controller.on_intervals_s switches at its instants (the first sample at
 or after each); the service ~/enable (std_srvs/SetBool) switches at the next
-sample. The latest of the two wins. Off, it outputs the open-loop torque and its
+sample. The latest of the two wins.
+
+Live parameters: the set-point, lambda and every law's gains
+(rig_core.model.controller.LIVE_KEYS) may be set while it runs (`ros2 param set
+/smc_controller_node controller.omega_d 5.0`); the core checks the value as at start
+(refused with its reason), and the law takes it from the next sample on. That sample is
+stated: logged, in the run's report and on /rig/parameter_changes (stamped with it,
+recorded in the bag), so that `rigctl simulate --change T:KEY=VALUE` runs the same
+samples offline. Every other parameter is read-only. Off, it outputs the open-loop torque and its
 integrals restart from zero at the next switch-on.
 
 Bad input: a malformed, non-finite or implausible sample is rejected (counted,
@@ -27,14 +35,18 @@ again and changes nothing (smc_controller_node.sample_queue).
 
 import time
 
+import threading
+
 from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from rig_core._jit import direct
-from rig_core.model.controller import (LAWS, control_config, control_step, new_memory,
-                                       open_loop_output, record_command, reset_law, skip_sample)
+from rig_core.model.controller import (LAWS, LIVE_KEYS, control_config, control_step,
+                                       new_memory, open_loop_output, record_command, reset_law,
+                                       skip_sample)
 from rig_core.model.schedule import controller_on_at, schedule_mask, switch_samples
 from rig_ros import contract, parameters
 from rig_ros.diagnostics import Diagnostics, Rejections
@@ -51,9 +63,9 @@ PACKAGE = "smc_controller_node"
 class SmcControllerNode(Node):
     def __init__(self):
         super().__init__(PACKAGE)
-        self.params, self.settings = parameters.declare(self, PACKAGE)
+        self.params, self.settings = parameters.declare(self, PACKAGE, live=LIVE_KEYS)
         self.qos = qos = contract.rig_qos()
-        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
+        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"], self.get_namespace()))
         self.law = self.params.controller.law
         self.law_label = LAWS[self.law].label
         self.h_s = self.params.run.sample_period_s
@@ -82,6 +94,10 @@ class SmcControllerNode(Node):
             self.last_torque_stamp = contract.last_torque_stamp_ns(self.params, self.h_ns)
         self.queue = SampleQueue(self.h_ns, self.lockstep, self.torques)
         self.create_service(SetBool, "~/enable", self.on_enable)
+        # live parameters: accepted in the service thread, applied at the next sample
+        self.changes_pub = self.inbox.publisher(ParameterEvent, contract.PARAMETER_CHANGES, qos)
+        self.pending_changes, self.changes_lock = {}, threading.Lock()
+        self.applied_changes = []  # [sample index, stamp ns, {key: value}]
         self.on = None          # current switch state
         self.scheduled = None   # what the schedule said at the last sample
         self.requested = None   # from ~/enable, applied at the next sample
@@ -109,6 +125,8 @@ class SmcControllerNode(Node):
                   "samples_repeated": self.repeats,
                   "mode": self.params.controller.mode,
                   "bit_speed_source": self.params.controller.bit_speed_source,
+                  "omega_d_rad_s": self.params.controller.omega_d,
+                  "parameter_changes": len(self.applied_changes),
                   **self.rejections.values()}
         if self.control.use_observer:
             values["motor_torques_missed"] = self.torques.missed
@@ -124,11 +142,34 @@ class SmcControllerNode(Node):
         self.get_logger().info(response.message)
         return response
 
+    def on_live_change(self, changes):
+        """A set of live parameters the core accepted (rig_ros.parameters): for the next
+        sample."""
+        with self.changes_lock:
+            self.pending_changes.update(changes)
+        self.get_logger().info(", ".join(f"{k} = {v}" for k, v in changes.items())
+                               + ": accepted, from the next sample")
+
+    def apply_changes(self, stamp, index):
+        """The pending live parameters, from the sample ``index`` (stamped ``stamp``) on."""
+        with self.changes_lock:
+            changes, self.pending_changes = self.pending_changes, {}
+        self.params = self.params.replace(changes)
+        self.control = control_config(self.params)
+        self.applied_changes.append([index, stamp, changes])
+        self.changes_pub.publish(contract.parameter_change_msg(
+            stamp, self.get_fully_qualified_name(), changes))
+        self.get_logger().info(", ".join(f"{k} = {v}" for k, v in changes.items())
+                               + f" from the sample at t = {index * self.h_s:.6g} s "
+                               f"(sample {index}, stamped {stamp / 1e9:.6f} s)")
+        self.diagnostics.publish()
+
     def report(self):
         """What run_rig.sh's check reads (with the inbox's counts)."""
         return {"samples_answered": self.samples, "samples_repeated": self.repeats,
                 "stale_episodes": self.stale_episodes,
-                "rejected_values": dict(self.rejections.counts)}
+                "rejected_values": dict(self.rejections.counts),
+                "parameter_changes": self.applied_changes}
 
     def on_encoders(self, data):
         msg = contract.encoders_from_cdr(data)  # (stamp, positions, velocities)
@@ -232,6 +273,8 @@ class SmcControllerNode(Node):
             self.on = self.scheduled = scheduled
         if self.requested is not None:
             self.on, self.requested = self.requested, None
+        if self.pending_changes:
+            self.apply_changes(stamp, index)
         output, _, _ = self.control_step(bool(self.on), theta_t, theta_b, omega_t, omega_b,
                                          float(previous_motor_torque_nm), self.control,
                                          self.memory)

@@ -95,8 +95,34 @@ def test_rig_topics_prints_what_the_shell_evaluates():
                       "/rig/motor_torque=daq_bridge_node,/clock=daq_bridge_node,"
                       "/rig/controller_state=smc_controller_node")
     assert out[1] == "rig_monitor,smc_controller_node,daq_bridge_node,rig_bag_recorder"
-    # the rig's five, the bridge's /diagnostics, /clock in lockstep
-    assert out[2:4] == ["7", "/clock"]
+    # the rig's five, the controller's parameter changes, the bridge's /diagnostics,
+    # /clock in lockstep
+    assert out[2:4] == ["8", "/clock"]
+
+
+def test_rig_topics_in_a_namespace_records_under_it():
+    script = ("eval \"$(python3 -m rig_core.topics --recorder --namespace rig2/)\"; "
+              "printf '%s\\n' \"$writers\" \"$recorded_topics\" \"$recorder_clock_remap\"")
+    out = subprocess.run(["bash", "-c", script], capture_output=True, text=True, check=True,
+                         cwd=ROOT).stdout.split("\n")
+    # the settings keep the contract's names (each node resolves them in its namespace)
+    assert out[0].startswith("/rig/encoders=rig_sim_node,")
+    assert out[1].split() == [f"/rig2{t}" for t in topics.run_graph(recorder=True)["recorded"]]
+    assert out[2] == "/clock:=/rig2/clock"
+
+
+def test_namespaced_names_resolve_and_come_back():
+    assert topics.in_namespace(topics.ENCODERS, "/") == topics.ENCODERS
+    assert topics.in_namespace(topics.ENCODERS, "rig2/") == "/rig2" + topics.ENCODERS
+    assert topics.in_namespace("rig_sim_node", "/a/b") == "/a/b/rig_sim_node"
+    assert topics.contract_name("/rig2" + topics.ENCODERS, "/rig2") == topics.ENCODERS
+    assert topics.contract_name("/other" + topics.ENCODERS, "/rig2") == "/other" + topics.ENCODERS
+    assert topics.bag_namespace(["/rig2" + topics.ENCODERS, "/rig2/clock"]) == "/rig2"
+    assert topics.bag_namespace([topics.ENCODERS]) == "/"
+    assert topics.bag_namespace(["/diagnostics"]) is None
+    with pytest.raises(ValueError, match="2 rigs"):
+        topics.bag_namespace([topics.ENCODERS, "/rig2" + topics.ENCODERS])
+    assert topics.valid_namespace("/rig2/a_b") and not topics.valid_namespace("/2rig")
 
 
 def test_the_controllers_node_name_is_a_parameter_of_the_graph():

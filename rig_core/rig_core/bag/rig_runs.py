@@ -1,9 +1,13 @@
-"""The rig's topics in a bag and a run's samples from them (rigctl metrics, plot)."""
+"""The rig's topics in a bag and a run's samples from them (rigctl metrics, plot).
+
+A rig recorded in a namespace (run_rig.sh --namespace rig2) has its topics under it
+(/rig2/rig/encoders): they are read as the contract's names; a bag with two rigs'
+topics is refused (which one?)."""
 
 from rig_core.bag.layout import BagError, ContentProblem
 from rig_core.bag.reader import Decoders, check_damage, iter_raw
-from rig_core.topics import (BIT_ESTIMATE, BIT_LOAD, ENCODERS, MOTOR_TORQUE, RIG_TOPICS,
-                             TORQUE_COMMAND, TYPES)
+from rig_core.topics import (BIT_ESTIMATE, BIT_LOAD, ENCODERS, MOTOR_TORQUE, PARAMETER_CHANGES,
+                             RIG_TOPICS, ROOT_NAMESPACE, TORQUE_COMMAND, TYPES)
 
 RIG_TOPIC_TYPES = {topic: TYPES[topic] for topic in RIG_TOPICS}
 # /rig/controller_state: its first three positions are the law's internals (named by
@@ -49,6 +53,28 @@ def _rig_fields(topic, msg):
             if column}
 
 
+class _RigNamespace:
+    """The rig topics of a bag, in whatever namespace it was recorded: the first rig
+    topic met sets it."""
+
+    def __init__(self, path):
+        self.path, self.namespace, self.known = path, None, {}
+
+    def contract_topic(self, name):
+        """The contract's name of a bag topic of the rig, None for any other."""
+        if name not in self.known:
+            self.known[name] = None
+            for topic in RIG_TOPICS:
+                if name == topic or name.endswith(topic):
+                    namespace = name[:-len(topic)] or ROOT_NAMESPACE
+                    if self.namespace not in (None, namespace):
+                        raise BagError(f"{self.path}: it holds the topics of two rigs ("
+                                       f"namespaces {self.namespace} and {namespace}): record "
+                                       "one rig per bag")
+                    self.namespace, self.known[name] = namespace, topic
+        return self.known[name]
+
+
 def rig_samples(path, damage=None):
     """The rig's samples in a bag, by stamp: {column: array}, with the names of
     rig_core.study.simulate.COLUMNS (those the topics carry; the rest NaN).
@@ -64,8 +90,12 @@ def rig_samples(path, damage=None):
     from rig_core.study.simulate import COLUMNS
     rows, decoders, problems = {}, Decoders(), []
     ignored = {}  # (topic, why) -> [count]: the messages not used
-    for raw in iter_raw(path, topics=RIG_TOPICS, damage=problems):
-        expected = RIG_TOPIC_TYPES[raw.topic]
+    rig = _RigNamespace(path)
+    for raw in iter_raw(path, damage=problems):
+        topic = rig.contract_topic(raw.topic)
+        if topic is None:
+            continue
+        expected = RIG_TOPIC_TYPES[topic]
         try:
             if raw.type != expected:
                 raise _Unused(f"of type {raw.type or 'unknown'}, not {expected}")
@@ -76,7 +106,7 @@ def rig_samples(path, damage=None):
                               f"{exc})") from None
             if msg is None:
                 raise _Unused("without a ros2msg schema to decode them with")
-            fields = _rig_fields(raw.topic, msg)
+            fields = _rig_fields(topic, msg)
         except _Unused as why:
             ignored[(raw.topic, str(why))] = ignored.get((raw.topic, str(why)), 0) + 1
             continue
@@ -94,3 +124,28 @@ def rig_samples(path, damage=None):
     out["time_s"] = (np.array(stamps, dtype=np.int64) - stamps[0]) / 1e9
     out["stamp_ns"] = np.array(stamps, dtype=np.int64)
     return out
+
+
+def parameter_changes(path):
+    """The controller's live parameter changes in a bag (/rig/parameter_changes), as
+    ``rigctl simulate --change`` takes them: [(T s, key, value)], T counted from the
+    first encoder sample (the sample they apply from); NaN -> None (the rule)."""
+    import math
+    first, changes, decoders = None, [], Decoders()
+    rig = _RigNamespace(path)
+    for raw in iter_raw(path):
+        topic = rig.contract_topic(raw.topic) if raw.topic.endswith(ENCODERS) else (
+            PARAMETER_CHANGES if raw.topic.endswith(PARAMETER_CHANGES) else None)
+        if topic is None:
+            continue
+        msg = decoders.decode(raw.schema, "cdr", raw.data)
+        if topic == ENCODERS:
+            stamp = _stamp_ns(msg)
+            first = stamp if first is None else min(first, stamp)
+            continue
+        stamp = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+        for p in msg.changed_parameters:
+            value = p.value.double_value
+            changes.append((stamp, p.name, None if math.isnan(value) else value))
+    origin = first or 0
+    return [((stamp - origin) / 1e9, key, value) for stamp, key, value in sorted(changes)]

@@ -88,6 +88,28 @@ LAWS = {
 GAIN_RULES = {"smc": pi_gains, "pi": pi_gains, "soft_torque": soft_torque_gains,
               "impedance": pi_gains}  # (the SMC's PiGains go unused)
 
+# The operator's knobs: what a running controller takes (a ROS parameter set on
+# smc_controller_node; rigctl simulate --change offline), from its next sample on: the
+# set-point, the SMC's surface and switching gains, every law's gains. Every other
+# parameter is fixed for the run (the plant, the converter, the estimates the
+# predictor and observer are designed with, the schedule, the sample period).
+LIVE_KEYS = ("controller.omega_d", "controller.lambda", "controller.kappa", "controller.delta1",
+             "controller.delta2", "pi.bandwidth_factor", "pi.delay_phase_rad",
+             "pi.damping_ratio", "pi.k_p", "pi.k_i", "pi.feedforward_nm",
+             "soft_torque.impedance_factor", "soft_torque.k_p", "soft_torque.k_i",
+             "impedance.impedance_factor", "impedance.mean_time_constant_s")
+
+
+def live_changes(values):
+    """``values`` ({key: value}) if every key is a live one (LIVE_KEYS), else
+    ParameterError naming the first that is not."""
+    from rig_core.params import ParameterError
+    for key in values:
+        if key not in LIVE_KEYS:
+            raise ParameterError(f"{key}: fixed for the run (the live ones: "
+                                 + ", ".join(LIVE_KEYS) + ")")
+    return dict(values)
+
 
 class LawOutput(NamedTuple):
     """One sample's command and the law's three internals (LAWS[law].internals)."""

@@ -23,6 +23,6 @@ from rig_core.params.schema import (ActuatorParams, BIT_SPEED_SOURCES, BitParams
                                     from_flat)
 from rig_core.params.files import (config_dir, default_flat, flatten, from_text, load,
                                    package_config, parse_set, read_yaml, read_yaml_overrides,
-                                   yaml_problem)
+                                   ros_param_groups, yaml_problem)
 from rig_core.params.ros_form import (ROS_NO_LIMIT, ROS_NULL, from_ros_value, ros_parameter_file,
                                       to_ros_value)

@@ -56,6 +56,15 @@ def whole_non_negative(value):
     return None if value >= 0 and value == int(value) else "must be a whole number >= 0"
 
 
+# The interval each common check allows, for those who ask before they set (a ROS
+# parameter's FloatingPointRange): (lowest, highest, in words). The check itself stays
+# the judge (> 0 is not an interval's edge).
+positive.range = (0.0, math.inf, "> 0")
+non_negative.range = (0.0, math.inf, ">= 0")
+whole_positive.range = (1.0, math.inf, "a whole number >= 1")
+whole_non_negative.range = (0.0, math.inf, "a whole number >= 0")
+
+
 def one_of(*options):
     """A check that the value is one of ``options`` (strings)."""
     def check(value):

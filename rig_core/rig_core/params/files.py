@@ -67,16 +67,49 @@ def yaml_problem(exc):
     return f"{what} at line {mark.line + 1}, column {mark.column + 1}" if mark else what
 
 
+ROS_PARAMETERS = "ros__parameters"
+
+
+def is_ros_params_file(tree):
+    """Is ``tree`` (a YAML file's) a ROS 2 params file: NODE: {ros__parameters: ...},
+    with NODE a node name, a wildcard (/**) or namespaces nested (/rig2: {node: ...})?"""
+    return isinstance(tree, dict) and any(
+        isinstance(v, dict) and (ROS_PARAMETERS in v or is_ros_params_file(v))
+        for v in tree.values())
+
+
+def ros_param_groups(tree, origin, prefix=""):
+    """[(node, {parameters})] of a ROS 2 params file in every form rcl reads: a node
+    name (rig_sim_node: the node /rig_sim_node), a fully qualified one
+    (/rig2/rig_sim_node), wildcards (/**, /**/rig_sim_node) and namespaces nested as
+    mappings (/rig2: {rig_sim_node: {ros__parameters: ...}}). ``node`` is the
+    qualified name rcl matches against a node's. Raises ParameterError on a group
+    without a ros__parameters mapping."""
+    if not isinstance(tree, dict) or not tree:
+        raise ParameterError(f"{origin}: no parameters in it (a ROS 2 params file is a "
+                             "mapping: NODE_OR_/**: {ros__parameters: {...}})")
+    groups = []
+    for key, group in tree.items():
+        name = f"{prefix}/{str(key).strip('/')}"
+        if not isinstance(group, dict):
+            raise ParameterError(f"{origin}: {name} has no ros__parameters mapping")
+        if ROS_PARAMETERS in group:
+            if not isinstance(group[ROS_PARAMETERS], dict):
+                raise ParameterError(f"{origin}: {name} has no ros__parameters mapping")
+            groups.append((name, group[ROS_PARAMETERS]))
+        else:  # a namespace: the nodes (or namespaces) under it
+            groups.extend(ros_param_groups(group, origin, name))
+    return groups
+
+
 def _overrides_from_tree(tree, origin):
     if tree is None:
         return {}
     if not isinstance(tree, dict):
         raise ParameterError(f"{origin}: expected a mapping of parameter sections")
-    ros_groups = [v["ros__parameters"] for v in tree.values()
-                  if isinstance(v, dict) and "ros__parameters" in v]
-    if ros_groups:
+    if is_ros_params_file(tree):
         merged = {}
-        for group in ros_groups:
+        for _, group in ros_param_groups(tree, origin):
             merged.update(flatten(group or {}))
         # A node's own settings (no section: time_mode, patience_s, ...) and rcl's
         # qos_overrides are not the rig's; a dotted key of no section is a typo.

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rig_core._jit import njit
-from rig_core.model.controller import control_config, control_step, new_memory
+from rig_core.model.controller import control_config, control_step, live_changes, new_memory
 from rig_core.model.converter import converter_step, new_delay_line
 from rig_core.model.plant import plant_step, rest_state, torque_on_bit
 from rig_core.model.schedule import schedule_mask
@@ -60,12 +60,12 @@ class Trajectory:
 
 
 @njit
-def _loop(state, on_mask, delay_line, sample_period_s, substeps, plant, bit, control,
-          memory, converter, encoders, angle_history, out):
-    head = 0
+def _loop(state, on_mask, delay_line, head, applied, k_start, k_stop, sample_period_s, substeps,
+          plant, bit, control, memory, converter, encoders, angle_history, out):
+    """Samples k_start .. k_stop - 1; returns what the next sample starts from: the
+    plant's state, the converter's delay-line head and the torque applied last."""
     n = on_mask.shape[0]
-    applied = 0.0  # (the observer takes none at the first sample)
-    for k in range(n):
+    for k in range(k_start, k_stop):
         theta_t, theta_b, omega_t, omega_b = measure_encoders(
             state.theta_t, state.theta_b, state.omega_t, state.omega_b, angle_history, k,
             encoders, sample_period_s)
@@ -89,21 +89,37 @@ def _loop(state, on_mask, delay_line, sample_period_s, substeps, plant, bit, con
         out[k, 14] = memory.estimate[3]
         if k + 1 < n:
             state = plant_step(state, applied, sample_period_s, substeps, plant, bit)
-    return state
+    return state, head, applied
 
 
-def simulate(params):
-    """Run the sampled-data loop for params.run.duration_s; returns a Trajectory."""
+def simulate(params, changes=()):
+    """Run the sampled-data loop for params.run.duration_s; returns a Trajectory.
+
+    ``changes``: [(sample k, {key: value})], the controller's live parameters
+    (rig_core.model.controller.LIVE_KEYS) set during the run, each from sample k on
+    (what smc_controller_node does with a `ros2 param set`, at the sample it states)."""
     h = params.run.sample_period_s
     n = params.n_samples
     converter = params.converter_model()
     out = np.empty((n, len(COLUMNS)))
     control = control_config(params)
+    memory = new_memory(control)
     encoders = encoder_model(params)
-    _loop(rest_state(), schedule_mask(params.controller.on_intervals_s, h, n),
-          new_delay_line(converter, params.controller.open_loop_torque_nm),
-          h, params.substeps, params.plant_model(), params.bit_model(), control,
-          new_memory(control), converter, encoders, new_angle_history(encoders.window_samples), out)
+    on_mask = schedule_mask(params.controller.on_intervals_s, h, n)
+    state, delay_line, head, applied = (rest_state(), new_delay_line(
+        converter, params.controller.open_loop_torque_nm), 0, 0.0)  # (no torque at sample 0)
+    plant, bit, angle_history = (params.plant_model(), params.bit_model(),
+                                 new_angle_history(encoders.window_samples))
+    k = 0
+    for k_change, values in sorted(list(changes) + [(n, {})], key=lambda c: c[0]):
+        k_change = min(max(int(k_change), 0), n)
+        state, head, applied = _loop(state, on_mask, delay_line, head, applied, k, k_change, h,
+                                     params.substeps, plant, bit, control, memory, converter,
+                                     encoders, angle_history, out)
+        k = k_change
+        if values:
+            params = params.replace(live_changes(values))
+            control = control_config(params)
     return Trajectory(*(out[:, i].copy() for i in range(len(COLUMNS))))
 
 
@@ -142,8 +158,9 @@ def warm_up(params):
         _warmed_up = True
 
 
-def evaluate(scenario, params):
-    """(Trajectory, metrics) of a scenario: the ``rigctl simulate --json`` object.
+def evaluate(scenario, params, changes=()):
+    """(Trajectory, metrics) of a scenario: the ``rigctl simulate --json`` object
+    (``changes``: the live parameters set during the run, see simulate).
 
     wall_s is the simulation's own time, after the kernels are loaded. A run whose
     samples leave the plausibility limits has its problems under "implausible" (the
@@ -151,7 +168,7 @@ def evaluate(scenario, params):
     """
     warm_up(params)
     started = time.perf_counter()
-    run = simulate(params)
+    run = simulate(params, changes)
     wall_s = time.perf_counter() - started
     metrics = scenario_metrics(scenario, params, run.time_s, run.omega_b_rad_s,
                                run.motor_torque_nm, wall_s)
