@@ -58,7 +58,8 @@ class DaqBridgeNode(Node):
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
         qos = contract.rig_qos()
-        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"], self.get_namespace()))
+        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"],
+                                                  self.get_namespace()))
         self.rejections = Rejections(self)
         self.start_ns = None  # realtime: the first sample's stamp
         self.encoders_pub = self.inbox.publisher(JointState, contract.ENCODERS, qos)

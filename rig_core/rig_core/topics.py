@@ -198,7 +198,8 @@ def main(argv=None):
                         ("recorded_topics", " ".join(in_namespace(t, args.namespace)
                                                      for t in graph["recorded"])),
                         # the recorder's sim time (rclpy's reader of /clock) from the rig's
-                        ("recorder_clock_remap", f"{CLOCK}:={in_namespace(CLOCK, args.namespace)}")):
+                        ("recorder_clock_remap",
+                         f"{CLOCK}:={in_namespace(CLOCK, args.namespace)}")):
         print(f"{name}={shlex.quote(value)}")
     return 0
 

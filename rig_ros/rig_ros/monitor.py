@@ -55,7 +55,8 @@ class RigMonitor(Node):
         self.motor_column = [None] * self.n
         self.first_stamp = 0 if self.settings["time_mode"] == "lockstep" else None
         self.counts = {"encoders": 0, "commands": 0, "motor": 0, "outside": 0, "rejected": 0}
-        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"], self.get_namespace()))
+        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"],
+                                                  self.get_namespace()))
         self.diagnostics = Diagnostics(self, self.inbox, self.status,
                                        self.settings["diagnostics_period_s"])
         # (serialized: see contract, "serialized messages")

@@ -65,7 +65,8 @@ class SmcControllerNode(Node):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE, live=LIVE_KEYS)
         self.qos = qos = contract.rig_qos()
-        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"], self.get_namespace()))
+        self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"],
+                                                  self.get_namespace()))
         self.law = self.params.controller.law
         self.law_label = LAWS[self.law].label
         self.h_s = self.params.run.sample_period_s
