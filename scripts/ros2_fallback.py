@@ -64,6 +64,7 @@ def run(argv):
 
 
 PARAM_VERBS = ("set", "get", "describe", "list")
+DISCOVERY_S = 5.0
 TYPE_NAMES = {0: "not set", 1: "boolean", 2: "integer", 3: "double", 4: "string",
               5: "byte array", 6: "boolean array", 7: "integer array", 8: "double array",
               9: "string array"}  # (ros2param.api.get_parameter_type_string)
@@ -82,7 +83,9 @@ def _param_call(node_name, timeout_s, call):
     try:
         node = rclpy.create_node("_ros2cli_param_fallback")
         client = AsyncParameterClient(node, _absolute(node_name))
-        if not client.wait_for_services(timeout_sec=float(timeout_s)):
+        # (no ros2 daemon here: each call is a new participant, whose discovery of the
+        # node takes about a second, so it waits at least DISCOVERY_S)
+        if not client.wait_for_services(timeout_sec=max(float(timeout_s), DISCOVERY_S)):
             return None  # (the verb says "Node not found")
         future = call(client)
         rclpy.spin_until_future_complete(node, future, timeout_sec=max(float(timeout_s), 5.0))

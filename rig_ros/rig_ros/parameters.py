@@ -127,7 +127,8 @@ def declare(node, package, live=()):
     """Declare and validate; returns (RigParams, {setting: value}).
 
     ``live``: the core's keys this node takes while it runs (read_only otherwise); an
-    accepted set of them calls ``node.on_live_change({key: value})``.
+    accepted set of them calls ``node.on_live_change({key: value}, RigParams with
+    them)``.
 
     No node is put on sim time: in lockstep they all compute from the messages' stamps
     and none needs ROS time (only /diagnostics is stamped with it: wall time), so no
@@ -213,7 +214,7 @@ class LiveParameters:
         changes = self._changes(parameters)
         if changes:
             self.params = self.params.replace(changes)
-            self.node.on_live_change(changes)
+            self.node.on_live_change(changes, self.params)
 
 
 def setting_of(key, value, package):

@@ -97,7 +97,7 @@ class SmcControllerNode(Node):
         self.create_service(SetBool, "~/enable", self.on_enable)
         # live parameters: accepted in the service thread, applied at the next sample
         self.changes_pub = self.inbox.publisher(ParameterEvent, contract.PARAMETER_CHANGES, qos)
-        self.pending_changes, self.changes_lock = {}, threading.Lock()
+        self.pending_changes, self.changes_lock = None, threading.Lock()
         self.applied_changes = []  # [sample index, stamp ns, {key: value}]
         self.on = None          # current switch state
         self.scheduled = None   # what the schedule said at the last sample
@@ -143,20 +143,22 @@ class SmcControllerNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def on_live_change(self, changes):
-        """A set of live parameters the core accepted (rig_ros.parameters): for the next
-        sample."""
+    def on_live_change(self, changes, params):
+        """A set of live parameters the core accepted (rig_ros.parameters), ``params``
+        the run's with them: for the next sample. (In the service thread: the law's
+        new configuration is made here, not in the loop, where it cost 150 ms.)"""
+        control = control_config(params)
         with self.changes_lock:
-            self.pending_changes.update(changes)
+            earlier = self.pending_changes[0] if self.pending_changes else {}
+            self.pending_changes = ({**earlier, **changes}, params, control)
         self.get_logger().info(", ".join(f"{k} = {v}" for k, v in changes.items())
                                + ": accepted, from the next sample")
 
     def apply_changes(self, stamp, index):
         """The pending live parameters, from the sample ``index`` (stamped ``stamp``) on."""
         with self.changes_lock:
-            changes, self.pending_changes = self.pending_changes, {}
-        self.params = self.params.replace(changes)
-        self.control = control_config(self.params)
+            (changes, self.params, self.control), self.pending_changes = \
+                self.pending_changes, None
         self.applied_changes.append([index, stamp, changes])
         self.changes_pub.publish(contract.parameter_change_msg(
             stamp, self.get_fully_qualified_name(), changes))
@@ -274,7 +276,7 @@ class SmcControllerNode(Node):
             self.on = self.scheduled = scheduled
         if self.requested is not None:
             self.on, self.requested = self.requested, None
-        if self.pending_changes:
+        if self.pending_changes is not None:
             self.apply_changes(stamp, index)
         output, _, _ = self.control_step(bool(self.on), theta_t, theta_b, omega_t, omega_b,
                                          float(previous_motor_torque_nm), self.control,
