@@ -227,20 +227,22 @@ def two_busy_loops():
         hog.wait()
 
 
-def test_100_hz_realtime_60_s_recorded_beside_two_busy_loops_is_whole(tmp_path, ros_env,
+def test_100_hz_realtime_25_s_recorded_beside_two_busy_loops_is_whole(tmp_path, ros_env,
                                                                      two_busy_loops):
+    # (25 s: 2500 periods of two busy processes on both cores; 60 s before, which
+    # found nothing more and cost the suite 35 s)
     bag = tmp_path / "busy_bag"
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--realtime", "--duration", "60",
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--realtime", "--duration", "25",
                     "--bag", bag)
     assert run.wait(timeout=280) == 0, run.stderr
     m = run.metrics
     print(f"\n100 Hz beside two busy loops: late ticks {m['late_ticks']}, late torques "
           f"{m['late_torques']}, latency p99 {m['latency_p99_ms']:.3f} ms")
-    assert m["samples_received"] == m["samples_expected"] == 6001
+    assert m["samples_received"] == m["samples_expected"] == 2501
     with AnyReader([bag]) as reader:  # every sample and command in the bag (rosbags)
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert json.loads(read_metadata(bag)["custom_data"]["run_integrity"])["complete"] is True
-    assert counts["/rig/encoders"] == 6001 and counts["/rig/bit_load"] == 6001
-    assert counts["/rig/torque_command"] >= 6001
+    assert counts["/rig/encoders"] == 2501 and counts["/rig/bit_load"] == 2501
+    assert counts["/rig/torque_command"] >= 2501
     stamps = run.samples["time_s"]
     assert np.allclose(np.diff(stamps), 0.01, atol=1e-9)

@@ -1,34 +1,62 @@
 """Realtime mode on a wall-clock timer, and switching the controller by its service."""
 
+import json
+import subprocess
 import time
 
 import numpy as np
 import rclpy
 from std_srvs.srv import SetBool
 
-from graph_helpers import offline, run_rig, start_rig
+from graph_helpers import offline, start_rig
+from rig_core.bag.rig_runs import parameter_changes
+
+ON_FROM_START = "controller.on_intervals_s=[[0, .inf]]"
 
 
-def test_realtime_fig3_runs_on_schedule_at_100_hz(tmp_path, ros_env):
+def test_realtime_runs_on_schedule_at_100_hz_and_takes_a_set_point_mid_run(tmp_path, ros_env):
+    # the SMC on from the start; the operator turns the set-point from 3.1 to 4.0 while it
+    # runs (ros2 param set), and it is taken from the next sample
+    args = ("--scenario", "fig4a", "--duration", "14", "--set", ON_FROM_START)
     started = time.monotonic()
-    run = run_rig(tmp_path, ros_env, "--scenario", "fig3", "--duration", "10", "--realtime")
+    run = start_rig(tmp_path, ros_env, *args, "--realtime", "--bag", tmp_path / "bag")
+    assert run.wait_for_log("rig_sim_node", "realtime run:", timeout=120), run.stderr
+    result = subprocess.run(["ros2", "param", "set", "/smc_controller_node", "controller.omega_d",
+                             "4.0", "--timeout", "10"], env=ros_env, capture_output=True,
+                            text=True, timeout=60)
+    assert result.stdout.strip() == "Set parameter successful", result.stderr
+    assert run.wait(timeout=120) == 0, run.stderr
     took_s = time.monotonic() - started
     m = run.metrics
     # A broken realtime loop is late at nearly every sample; a VM hiccup once held the
     # (real-time priority) simulator for ~0.2 s, i.e. 20 samples. Allow 5 %.
-    late_limit = 50
-    print(f"\nrealtime fig3 100 Hz: latency p50 {m['latency_p50_ms']:.3f} ms, p99 "
+    late_limit = 70
+    print(f"\nrealtime 100 Hz: latency p50 {m['latency_p50_ms']:.3f} ms, p99 "
           f"{m['latency_p99_ms']:.3f} ms, late ticks {m['late_ticks']}, late torques "
           f"{m['late_torques']}")
-    assert m["samples_received"] == m["samples_expected"] == 1001
+    assert m["samples_received"] == m["samples_expected"] == 1401
     assert m["late_ticks"] <= late_limit and m["late_torques"] <= late_limit
-    assert took_s >= 10.0  # it took real time
+    assert took_s >= 14.0  # it took real time
     stamps = run.samples["time_s"]
     assert np.allclose(np.diff(stamps), 0.01, atol=1e-9)  # no sample skipped
     # the torques of the last 0.4 s never come in realtime, and that is no loss to report
     assert "missing:" not in run.log("rig_monitor")
-    _, lockstep = offline(tmp_path, "fig3", "--duration", "10")
+    # the set: at a stated sample, the same in the report and the bag (counted from its
+    # first sample, as the run's)
+    report = json.loads((run.out_dir / "smc_controller_node.report.json").read_text())
+    [[k, _, changes]] = report["parameter_changes"]
+    assert changes == {"controller.omega_d": 4.0}
+    [(t_s, key, value)] = parameter_changes(tmp_path / "bag")
+    assert (round(t_s * 100), key, value) == (k, "controller.omega_d", 4.0)
+    omega_b = run.samples["omega_b_rad_s"]
+    assert k < len(omega_b) - 500, f"the set came too late in the run (sample {k})"
+    # the bit reaches 4.0 (3.7 s after the change offline), and the run is the lockstep
+    # run with that change, to the realtime test's tolerance
+    assert abs(np.mean(omega_b[-200:]) - 4.0) < 0.05
+    _, lockstep = offline(tmp_path, "fig4a", "--duration", "14", "--set", ON_FROM_START,
+                          "--change", f"{k / 100}:controller.omega_d=4.0")
     assert abs(m["stuck_fraction"] - lockstep["stuck_fraction"]) <= 0.1
+    assert abs(m["final_bit_velocity_rad_s"] - lockstep["final_bit_velocity_rad_s"]) <= 0.05
 
 
 def call_enable(domain_env, on, timeout_s=60.0):

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 import pytest
-from graph_helpers import assert_same_samples, new_domain_id, offline, start_rig
+from graph_helpers import assert_same_samples, offline, start_rig
 from helpers import ROOT
 from rosbags.highlevel import AnyReader
 
@@ -183,24 +183,3 @@ def test_a_set_point_set_mid_run_is_taken_at_a_stated_sample_and_replayed_offlin
     assert np.array_equal(run.samples["command_torque_nm"][:k], before["command_torque_nm"][:k])
     assert run.samples["command_torque_nm"][k] != before["command_torque_nm"][k]
     assert abs(np.mean(run.samples["omega_b_rad_s"][-500:]) - 5.0) < 0.01
-
-
-def test_a_set_point_set_in_realtime_is_taken_from_the_next_sample(tmp_path, ros_env):
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig4a", "--duration", "14", "--realtime",
-                    "--set", ON_FROM_START, "--bag", tmp_path / "bag")
-    assert run.wait_for_log("rig_sim_node", "realtime run:", timeout=120), run.stderr
-    result = ros2(ros_env, "param", "set", "/smc_controller_node", "controller.omega_d", "4.0",
-                  "--timeout", 10)
-    assert result.stdout.strip() == "Set parameter successful", result.stderr
-    set_at_s = time.monotonic()
-    assert run.wait(timeout=120) == 0, run.stderr
-    report = json.loads((run.out_dir / "smc_controller_node.report.json").read_text())
-    [[k, _, changes]] = report["parameter_changes"]
-    assert changes == {"controller.omega_d": 4.0}
-    # the bag states the same sample (counted from its first sample, as the run's)
-    [(t_s, key, value)] = parameter_changes(tmp_path / "bag")
-    assert (round(t_s * 100), key, value) == (k, "controller.omega_d", 4.0)
-    # before it, the law ran on 3.1; the bit reaches 4.0 (3.7 s after the change offline)
-    omega_b = run.samples["omega_b_rad_s"]
-    assert k < len(omega_b) - 500, f"the set came too late in the run (sample {k}): {set_at_s}"
-    assert abs(np.mean(omega_b[-200:]) - 4.0) < 0.05
