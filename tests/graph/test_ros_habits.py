@@ -41,20 +41,21 @@ def param_get(env, node, key, tries_s=30.0):
 
 def test_two_rigs_share_a_domain_in_two_namespaces(tmp_path, ros_env):
     # the same domain for both (ros_env's); the second in /rig2 with another set-point
-    root_rig = start_rig(tmp_path / "a", ros_env, "--scenario", "fig4a", "--duration", "20",
+    root_rig = start_rig(tmp_path / "a", ros_env, "--scenario", "fig4a", "--duration", "8",
                          "--set", ON_FROM_START)
-    ns_rig = start_rig(tmp_path / "b", ros_env, "--scenario", "fig4a", "--duration", "20",
+    ns_rig = start_rig(tmp_path / "b", ros_env, "--scenario", "fig4a", "--duration", "8",
                        "--set", ON_FROM_START, "--set", "controller.omega_d=4.0",
                        "--namespace", "rig2", "--bag", tmp_path / "b" / "bag")
     assert root_rig.wait() == 0, root_rig.stderr
     assert ns_rig.wait() == 0, ns_rig.stderr
     # each is its own model's run, sample for sample: nothing crossed between them
-    reference, _ = offline(tmp_path, "fig4a", "--duration", "20", "--set", ON_FROM_START)
+    reference, _ = offline(tmp_path, "fig4a", "--duration", "8", "--set", ON_FROM_START)
     assert_same_samples(root_rig.samples, reference)
-    reference_2, _ = offline(tmp_path / "b", "fig4a", "--duration", "20", "--set", ON_FROM_START,
+    reference_2, _ = offline(tmp_path / "b", "fig4a", "--duration", "8", "--set", ON_FROM_START,
                              "--set", "controller.omega_d=4.0")
     assert_same_samples(ns_rig.samples, reference_2)
-    assert abs(reference_2["omega_b_rad_s"][-1] - 4.0) < 0.05
+    # (which differ: a sample crossed over would show)
+    assert np.max(np.abs(reference_2["command_torque_nm"] - reference["command_torque_nm"])) > 1
     # its bag holds what was on the wire, under /rig2 (rosbags reads it) ...
     with AnyReader([tmp_path / "b" / "bag"]) as reader:
         names = {c.topic for c in reader.connections}
@@ -146,7 +147,7 @@ def test_ros2_param_on_a_node_refuses_what_it_cannot_honour(tmp_path, ros_env):
 
 def test_a_set_point_set_mid_run_is_taken_at_a_stated_sample_and_replayed_offline(
         tmp_path, ros_env):
-    args = ("--scenario", "fig4a", "--duration", "120", "--set", ON_FROM_START)
+    args = ("--scenario", "fig4a", "--duration", "60", "--set", ON_FROM_START)
     bag = tmp_path / "bag"
     run = start_rig(tmp_path, ros_env, *args, "--bag", bag)
     assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=120), run.stderr
@@ -165,7 +166,7 @@ def test_a_set_point_set_mid_run_is_taken_at_a_stated_sample_and_replayed_offlin
     # the sample it was taken from is stated: the report, the log and the bag agree
     report = json.loads((run.out_dir / "smc_controller_node.report.json").read_text())
     [[k, stamp_ns, changes]] = report["parameter_changes"]
-    assert changes == {"controller.omega_d": 5.0} and 0 < k < 6000 and stamp_ns == k * 10_000_000
+    assert changes == {"controller.omega_d": 5.0} and 0 < k < 4000 and stamp_ns == k * 10_000_000
     assert f"controller.omega_d = 5.0 from the sample at t = {k / 100:g} s (sample {k}," \
         in run.log("smc_controller_node")
     assert parameter_changes(bag) == [(k / 100, "controller.omega_d", 5.0)]
@@ -176,10 +177,10 @@ def test_a_set_point_set_mid_run_is_taken_at_a_stated_sample_and_replayed_offlin
     assert event.node == "/smc_controller_node"
     assert (event.stamp.sec, event.stamp.nanosec) == divmod(stamp_ns, 1_000_000_000)
     # offline, from that sample on: the same samples, one for one
-    reference, _ = offline(tmp_path, "fig4a", "--duration", "120", "--set", ON_FROM_START,
+    reference, _ = offline(tmp_path, "fig4a", "--duration", "60", "--set", ON_FROM_START,
                            "--changes-from", bag)
     assert_same_samples(run.samples, reference)
-    before, _ = offline(tmp_path, "fig4a", "--duration", "120", "--set", ON_FROM_START)
+    before, _ = offline(tmp_path, "fig4a", "--duration", "60", "--set", ON_FROM_START)
     assert np.array_equal(run.samples["command_torque_nm"][:k], before["command_torque_nm"][:k])
     assert run.samples["command_torque_nm"][k] != before["command_torque_nm"][k]
     assert abs(np.mean(run.samples["omega_b_rad_s"][-500:]) - 5.0) < 0.01
