@@ -180,7 +180,7 @@ class DaqBridgeNode(Node):
     def run_lockstep(self):
         n = self.params.n_samples
         self.get_logger().info(f"lockstep run: {n} samples at h = {self.h_s} s")
-        new_readers = ReaderWatch(self.encoders_pub)
+        new_readers = ReaderWatch(self, self.encoders_pub)
         for k in range(n):
             self.sample_stamp = stamp = k * self.h_ns
             sample = self.backend.read()

@@ -33,6 +33,8 @@ RIG_TOPICS = (ENCODERS, BIT_LOAD, TORQUE_COMMAND, MOTOR_TORQUE, CONTROLLER_STATE
 # Topics whose messages carry a sample instant (header.stamp; /clock its clock): the
 # run's check (rig_core.integrity) compares the stamps each node sent and received.
 STAMPED_TOPICS = frozenset({*RIG_TOPICS, CLOCK})
+# What the live view (rig_live_view) serves: every topic of a run.
+LIVE_TOPICS = (*RIG_TOPICS, CLOCK, DIAGNOSTICS)
 
 # Readers in the loop of each topic it carries, per plant: the controller reads the
 # samples, the converter the commands, the simulator the motor torque (the DAQ bridge
@@ -46,6 +48,9 @@ CONVERTER_NODES = {"sim": "actuator_node", "daq": "daq_bridge_node"}  # (the bri
 CONTROLLER_NODE = "smc_controller_node"
 MONITOR_NODE = "rig_monitor"
 RECORDER_NODE = "rig_bag_recorder"
+# A viewer (rig_live_view, or a second one renamed rig_live_view_*) reads best-effort
+# and is nobody the run waits for, resends to or warns about (rig_ros.node_main).
+LIVE_VIEW_NODE = "rig_live_view"
 
 
 def run_graph(plant="sim", mode="lockstep", recorder=False, bit_observer=False,
@@ -95,6 +100,11 @@ def run_graph(plant="sim", mode="lockstep", recorder=False, bit_observer=False,
     if mode == "lockstep":
         recorded.append(CLOCK)
     return {"readers": readers, "writers": writers, "nodes": nodes, "recorded": recorded}
+
+
+def is_viewer(node_name):
+    """Is the node of this name (plain or fully qualified) a live viewer?"""
+    return node_name.rpartition("/")[2].startswith(LIVE_VIEW_NODE)
 
 
 def valid_node_name(name):

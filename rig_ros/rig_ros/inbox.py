@@ -120,12 +120,12 @@ class _Inlet:
     """One subscription as the inbox drains it: its handler, how its messages are
     taken (with the writer's GID when it has a gate) and its counts."""
 
-    def __init__(self, subscription, handler, gate):
+    def __init__(self, subscription, handler, gate, count_stamps=True):
         self.subscription, self.handler, self.gate = subscription, handler, gate
         self.topic = subscription.topic_name
         self.taker = Taker(subscription) if gate is not None else None
         self.received = 0  # messages handed to the handler
-        self.stamps = set() if self.topic in contract.STAMPED_TOPICS else None
+        self.stamps = set() if count_stamps and self.topic in contract.STAMPED_TOPICS else None
         self.stamp_of = contract.raw_stamp if subscription.raw else contract.stamp_of
         # writers the graph does not name yet: GID -> (first seen, [messages])
         self.unresolved = {}
@@ -145,10 +145,13 @@ class _Inlet:
 
 
 class Inbox:
-    def __init__(self, node, expected_writers=None):
+    def __init__(self, node, expected_writers=None, count_stamps=True):
         """``expected_writers``: {topic: node name} of the writers this node takes each
-        topic from (e.g. {contract.ENCODERS: "/rig_sim_node"}); other topics from any."""
+        topic from (e.g. {contract.ENCODERS: "/rig_sim_node"}); other topics from any.
+        ``count_stamps``: keep each stamp received for report() (False: a node that runs
+        for longer than a run, whose memory they would fill)."""
         self._node = node
+        self._count_stamps = count_stamps
         self._group = _InboxGroup()
         self._inlets = []
         self._publishers = []
@@ -196,7 +199,8 @@ class Inbox:
                 subscription.callback_group = self._group
                 expected = self._expected_writers.get(subscription.topic_name)
                 gate = WriterGate(subscription.topic_name, [expected]) if expected else None
-                self._inlets.append(_Inlet(subscription, subscription.callback, gate))
+                self._inlets.append(_Inlet(subscription, subscription.callback, gate,
+                                           self._count_stamps))
                 self._wait_set = None
         for waitable in self._node.waitables:
             waitable.callback_group = self._group

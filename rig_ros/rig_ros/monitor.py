@@ -22,6 +22,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from rig_core import topics
 from rig_core.study import scenarios
 from rig_core.study.metrics import json_safe
 from rig_core.study.simulate import scenario_metrics
@@ -143,7 +144,9 @@ class RigMonitor(Node):
             return
         self.next_graph_look_s = time.monotonic() + self.settings["graph_check_period_s"]
         names = [f"{ns.rstrip('/')}/{name}" for name, ns in self.get_node_names_and_namespaces()]
-        found = {n for n in names if n not in self.run_nodes and not n.startswith("/_")}
+        # (a viewer, rig_live_view, is welcome: it only reads, best-effort)
+        found = {n for n in names if n not in self.run_nodes and not n.startswith("/_")
+                 and not topics.is_viewer(n)}
         found |= {f"{n} (twice: another run on this domain, or a restarted node whose "
                   "predecessor has not left yet)" for n in set(names) if names.count(n) > 1}
         for name in sorted(found - self.foreign_nodes):

@@ -15,6 +15,7 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
+from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from rig_core import boundary, topics
@@ -240,13 +241,41 @@ def settle(node, seconds):
 
 
 def wait_for_readers(node, publisher, count):
-    """Block until ``count`` readers are matched to ``publisher``: a reliable, volatile
-    writer delivers nothing to a reader that matches after the message was sent.
+    """Block until ``count`` readers other than viewers are matched to ``publisher``
+    (run_readers): a reliable, volatile writer delivers nothing to a reader that
+    matches after the message was sent.
 
     Discovery runs in the middleware's threads, so this only polls; it takes no
     message (those stay queued) and returns False if the node is shut down."""
-    return _wait_for(node, count, publisher.get_subscription_count,
+    return _wait_for(node, count, lambda: run_readers(node, publisher)[0],
                      f"reader(s) of {publisher.topic_name}")
+
+
+# What the graph lists for an endpoint whose node it does not know yet.
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+
+
+def run_readers(node, publisher):
+    """(readers, settled): the readers matched to ``publisher`` less the viewers'
+    (rig_core.topics.is_viewer: rig_live_view). The middleware counts a viewer like any
+    reader; counted, it would stand in for one the run waits for (measured: with a
+    viewer up first, the converter started before the recorder had subscribed, which
+    missed the first 79 torques), and a viewer started mid-run would have the last
+    messages sent again to every reader. A viewer reads best-effort, so a best-effort
+    reader whose node the graph does not name yet, or a matched reader the graph does
+    not list yet, is not counted until it does (settled is then False)."""
+    matched = publisher.get_subscription_count()
+    listed = node.get_subscriptions_info_by_topic(publisher.topic_name)
+    viewers = pending = 0
+    for info in listed:
+        if info.qos_profile.reliability != ReliabilityPolicy.BEST_EFFORT:
+            continue
+        if UNKNOWN_NODE in info.node_name:
+            pending += 1
+        elif topics.is_viewer(info.node_name):
+            viewers += 1
+    pending += max(0, matched - len(listed))
+    return max(0, matched - viewers - pending), pending == 0
 
 
 def wait_for_writers(node, subscription, count):
@@ -256,13 +285,15 @@ def wait_for_writers(node, subscription, count):
 
 
 class ReaderWatch:
-    """Notices a new reader of ``publisher`` (a node restarted mid-run): appeared() is
-    True when the count of matched readers grew since the last look. Looks at most
-    once per ``period_s`` of wall time (0: every call)."""
+    """Notices a new reader of ``publisher`` (a node restarted mid-run; not a viewer:
+    run_readers): appeared() is True when the count of readers grew since the last
+    look. Looks at most once per ``period_s`` of wall time (0: every call), and at the
+    graph only when the count of matched readers changed or a reader was not settled."""
 
-    def __init__(self, publisher, period_s=0.0):
-        self.publisher, self.period_s = publisher, period_s
-        self.readers = publisher.get_subscription_count()
+    def __init__(self, node, publisher, period_s=0.0):
+        self.node, self.publisher, self.period_s = node, publisher, period_s
+        self.matched = publisher.get_subscription_count()
+        self.readers, self.settled = run_readers(node, publisher)
         self.next_look_s = 0.0
 
     def appeared(self):
@@ -270,7 +301,11 @@ class ReaderWatch:
         if now_s < self.next_look_s:
             return False
         self.next_look_s = now_s + self.period_s
-        readers = self.publisher.get_subscription_count()
+        matched = self.publisher.get_subscription_count()
+        if matched == self.matched and self.settled:
+            return False
+        self.matched = matched
+        readers, self.settled = run_readers(self.node, self.publisher)
         grew, self.readers = readers > self.readers, readers
         return grew
 
@@ -287,7 +322,7 @@ class Resender:
         self.watch = None
 
     def start(self):
-        self.watch = ReaderWatch(self.publisher, self.period_s)
+        self.watch = ReaderWatch(self.node, self.publisher, self.period_s)
 
     def check(self):
         if self.watch is not None and self.watch.appeared() and self.messages:

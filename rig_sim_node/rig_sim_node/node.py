@@ -159,7 +159,8 @@ class RigSimNode(Node):
         if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"])
                 and wait_for_writers(self, self.torque_sub, 1)):
             return 0
-        self.new_readers = ReaderWatch(self.encoders_pub, self.settings["reader_check_period_s"])
+        self.new_readers = ReaderWatch(self, self.encoders_pub,
+                                       self.settings["reader_check_period_s"])
         if self.settings["time_mode"] == "lockstep":
             return self.run_lockstep()
         settle(self, self.settings["observer_settle_s"])
