@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "rig_live_view"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Rig emulator maintainers",
+    maintainer_email="rig-emulator@example.com",
+    description="The rig's topics, live, over the Foxglove WebSocket protocol (foxglove-sdk).",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "live_view = rig_live_view.node:main",
+        ],
+    },
+)
