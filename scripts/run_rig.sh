@@ -9,6 +9,7 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
                           [--daq-config FILE] [--dry-run] [--respawn] [--wrap NODE=COMMAND]
                           [--controller PKG/EXE | --controller-cmd 'COMMAND LINE']
                           [--controller-node NAME] [--answer-timeout S]
+                          [--live [PORT]] [--live-address ADDR]
                           [--json] [--out DIR] [--timeout S]
 
   --scenario NAME   fig3 (default), fig4a, fig4b, fig8a, fig8b, fig9, table2-a ... table2-f
@@ -62,6 +63,15 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
                     lockstep: end the run with an error naming the sample whose answer
                     has not come after S wall seconds (default: 30 with a controller of
                     one's own, else rig_sim_node's answer_timeout_s, 0; 0 = wait for ever)
+  --live [PORT]     serve every topic of the run live to Foxglove (rig_live_view: Open
+                    connection -> Foxglove WebSocket -> ws://localhost:PORT; default 8765,
+                    0 = any free port, printed). A viewer only reads, best-effort, never
+                    at a real-time priority (nice 19): the loop neither waits for it nor
+                    counts it as a reader, and a client that connects, lags or leaves
+                    changes nothing of the run
+  --live-address ADDR
+                    with --live: listen on ADDR (default 127.0.0.1, this host only;
+                    0.0.0.0 = every interface: whoever reaches the host sees the rig)
 
 The plant (rig_sim_node or daq_bridge_node) owns the end of the run: lockstep after
 the simulated duration, realtime after the wall time, or Ctrl-C; no other node can
@@ -109,7 +119,7 @@ stop_group() {  # SIGINT the named processes' groups, then SIGKILL what ignores 
 stop() {  # writers before their readers: plant, controller, converter, then the observers
   local name
   for name in rig_sim_node daq_bridge_node "${controller_node:-smc_controller_node}" \
-              actuator_node rig_monitor recorder; do
+              actuator_node rig_monitor recorder live_view; do
     [ -n "${pid[$name]:-}" ] && stop_group "$name"
   done
 }
@@ -121,6 +131,7 @@ need() { [ $# -ge 2 ] && [ -n "$2" ] || die "$1 needs a value"; }
 scenario=fig3 duration="" mode=lockstep bag="" plant=sim json=0 out_dir="" timeout_s="" rt_priority=50
 daq_config="" dry_run=0 respawn=0
 controller_pkg="" controller_cmd="" controller_node="" answer_timeout=""
+live=0 live_port="" live_address="" viewer_failure=""
 declare -A wrap=()
 rigctl_args=()
 while [ $# -gt 0 ]; do
@@ -149,6 +160,9 @@ while [ $# -gt 0 ]; do
                          die "--controller-node must be a ROS node name (letters, digits and _," \
                              "not starting with a digit), not '$2'"
                        controller_node=$2; shift 2 ;;
+    --live) live=1; shift  # (PORT is optional: a number right after it)
+            if [ $# -gt 0 ] && [[ "$1" =~ ^[0-9]+$ ]]; then live_port=$1; shift; fi ;;
+    --live-address) need "$@"; live_address=$2; shift 2 ;;
     --json) json=1; shift ;;
     --out) need "$@"; out_dir=$2; shift 2 ;;
     --timeout) need "$@"; timeout_s=$2; shift 2 ;;
@@ -184,6 +198,12 @@ else
   controller_pkg=smc_controller_node controller_exe=smc_controller_node
 fi
 [ -n "$controller_node" ] || controller_node=smc_controller_node
+if [ $live = 1 ]; then
+  [ -z "$live_port" ] || [ "$live_port" -le 65535 ] ||
+    die "--live $live_port: a port is 0 .. 65535"
+else
+  [ -z "$live_address" ] || die "--live-address goes with --live"
+fi
 for name in "${!wrap[@]}"; do
   case "$name" in
     rig_sim_node|daq_bridge_node|"$controller_node"|actuator_node|rig_monitor) ;;
@@ -262,6 +282,10 @@ export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$rig_ro
 # they run at a real-time priority below the loop's, so that other work on the host
 # (a build, a busy loop) does not starve them either.
 declare -A priority=()
+# The live view (--live) never runs at a real-time priority, and at the lowest of the
+# normal ones: it takes the CPU the loop leaves (in lockstep too, where the loop's
+# nodes are at normal priority).
+live_nice=19
 if [ "$mode" = realtime ] && [ "$rt_priority" -gt 0 ]; then
   observer_priority=$(( rt_priority > 10 ? rt_priority - 10 : 1 ))
   if chrt -f "$rt_priority" true 2>/dev/null; then
@@ -333,6 +357,7 @@ launch() {  # launch NAME COMMAND [ARGS...], in its own process group, logging t
   shift
   start_args[$name]=$(printf '%q ' "$@")
   [ -n "${priority[$name]:-}" ] && prefix=(chrt -f "${priority[$name]}")
+  [ "$name" = live_view ] && prefix=(nice -n "$live_nice")
   # shellcheck disable=SC2206  # the wrapper is a command line: split it into words
   [ -n "${wrap[$name]:-}" ] && wrapper=(${wrap[$name]})
   setsid "${prefix[@]}" "${wrapper[@]}" "$@" >>"$run_dir/$name.log" 2>&1 </dev/null &
@@ -377,6 +402,31 @@ if [ -n "$bag" ]; then
   order+=(recorder)
 fi
 report() { echo "report_path:=$run_dir/$1.report.json"; }
+# The live view first, so that it sees the whole run; the loop does not wait for it
+# (nor count it as a reader: rig_ros.node_main), but a view asked for and not there is
+# refused before the loop starts. It has no entry in $priority (see live_nice).
+if [ $live = 1 ]; then
+  live_args=()
+  [ -n "$live_port" ] && live_args+=(-p "port:=$live_port")
+  [ -n "$live_address" ] && live_args+=(-p "address:=$live_address")
+  start live_view rig_live_view live_view "${live_args[@]}"
+  live_url=""
+  for t in $(seq 300); do  # (30 s: it says where it listens once it does)
+    live_url=$(sed -n 's/.*live view at \(ws:[^ ]*\).*/\1/p' "$run_dir/live_view.log" \
+               2>/dev/null)
+    [ -n "$live_url" ] || ! alive live_view || [ $interrupted = 1 ] && break
+    sleep 0.1
+  done
+  if [ -z "$live_url" ]; then
+    [ $interrupted = 1 ] && exit 130
+    echo "run_rig.sh: failed: live_view did not start; no node of the loop was started" >&2
+    tail -n 5 "$run_dir/live_view.log" 2>/dev/null | sed "s/^/  live_view: /" >&2
+    code=1
+    alive live_view || { wait "${pid[live_view]}"; [ $? = 2 ] && code=2; }  # (a bad parameter)
+    exit $code
+  fi
+  echo "run_rig.sh: live view at $live_url (Foxglove: Open connection -> Foxglove WebSocket)" >&2
+fi
 start rig_monitor rig_ros rig_monitor -p "scenario:=$scenario" \
   -p "metrics_path:=$run_dir/metrics.json" -p "samples_path:=$run_dir/samples.csv" \
   -p "expected_writers:=$writers" -p "run_nodes:=$run_nodes" -p "$(report rig_monitor)"
@@ -432,6 +482,12 @@ while alive "$plant_node"; do
     if [ -n "${pid[$name]:-}" ] && ! alive "$name"; then
       wait "${pid[$name]}"
       code=$?
+      if [ "$name" = live_view ]; then  # a viewer: the run goes on without it (failed at the end)
+        viewer_failure="live_view (exit $code during the run; the run went on without it)"
+        echo "run_rig.sh: $viewer_failure" >&2
+        pid[$name]=""
+        continue
+      fi
       if respawnable "$name" && [ $interrupted = 0 ]; then
         echo "run_rig.sh: $name exited $code; restarting it (--respawn)" >&2
         respawned+=("$name")
@@ -494,6 +550,7 @@ if [ -f "$run_dir/metrics.json" ]; then
 else
   failed+=("rig_monitor wrote no metrics")
 fi
+[ -n "$viewer_failure" ] && failed+=("$viewer_failure")
 if [ ${#failed[@]} -gt 0 ]; then
   for f in "${failed[@]}"; do
     echo "run_rig.sh: failed: $f" >&2
