@@ -14,10 +14,13 @@ message). It publishes nothing on the rig's topics, /diagnostics included (a bag
 the run records those).
 
 The clients' clock is the rig's: each message is logged at its stamp (header.stamp,
-/clock's value; /diagnostics at the newest sample's). In lockstep (time_mode) the
-newest sample instant is also broadcast as the server's time, as foxglove_bridge does
-on sim time, so that a client plots against simulated seconds; in realtime the stamps
-are wall-clock time, the clients' own.
+/clock's value; /diagnostics at the rig's time). The rig's time is the latest /clock
+in lockstep, else the latest sample's stamp (not the newest stamp of any topic: a
+motor torque is stamped up to the converter's delay ahead), so that the next run,
+from 0 again, is followed too. In
+lockstep (time_mode) it is also broadcast as the server's time, as foxglove_bridge
+does on sim time, so that a client plots against simulated seconds; in realtime the
+stamps are wall-clock time, the clients' own.
 """
 
 import dataclasses
@@ -37,9 +40,6 @@ from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
 
 PACKAGE = "rig_live_view"
-# Topics whose stamps are sample instants: they set the rig's time (a motor torque is
-# stamped up to the converter's delay ahead of the newest sample).
-CLOCK_TOPICS = (topics.ENCODERS, topics.CLOCK)
 LARGEST_PORT = 65535
 
 
@@ -114,12 +114,18 @@ class LiveView(Node):
                                                     message_encoding="cdr",
                                                     context=self.foxglove)
         self.served = dict.fromkeys(self.channels, 0)
+        # (no /clock in realtime; neither served: an unstamped message is logged at now)
+        time_topic = topics.CLOCK if self.sim_time and topics.CLOCK in self.channels \
+            else topics.ENCODERS
+        self.time_topic = time_topic if time_topic in self.channels else None
 
     def forward(self, topic, data):
         stamp = contract.raw_stamp(data) if topic in contract.STAMPED_TOPICS else None
-        if stamp is not None and topic in CLOCK_TOPICS and stamp > self.rig_time_ns:
+        if topic == self.time_topic and stamp is not None:
             self.rig_time_ns = stamp
-        self.channels[topic].log(data, log_time=self.rig_time_ns if stamp is None else stamp)
+        if stamp is None and self.time_topic is not None:
+            stamp = self.rig_time_ns
+        self.channels[topic].log(data, log_time=stamp)
         self.served[topic] += 1
 
     def run(self):

@@ -5,6 +5,7 @@ sample."""
 
 import json
 import os
+import signal
 import socket
 import struct
 import subprocess
@@ -17,6 +18,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from websockets.sync.client import connect
@@ -353,3 +355,41 @@ def test_the_foxglove_layout_plots_fields_the_topics_have(root):
                 kind = kind.replace("/", "/msg/")
         assert kind == "double", path
         assert path["timestampMethod"] == "headerStamp"  # (the client's clock is the rig's)
+
+
+def test_a_viewer_on_its_own_follows_the_next_run_s_clock(ros_env):
+    """`ros2 run rig_live_view live_view` outlives a run: its clients' clock follows
+    /clock back to the start of the next run (lockstep: the server's time is sim time)."""
+    import rclpy
+    viewer = subprocess.Popen(["ros2", "run", "rig_live_view", "live_view", "--ros-args", "-p",
+                               "port:=0", "-p", "topics:=clock,rig/encoders"], env=ros_env,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
+    node = rclpy.create_node("test_clock_writer", context=context)
+    try:
+        for line in viewer.stdout:  # (rclpy logs to stderr: merged)
+            if "live view at ws://" in line:
+                break
+        url = line.split("live view at ")[1].split()[0]
+        publisher = node.create_publisher(Clock, "clock", 10)
+        with connect(url, subprotocols=SUBPROTOCOLS, open_timeout=30) as ws:
+            client = Client(ws)
+            assert "time" in client.server_info["capabilities"]
+            client.advertised(["/clock", "/rig/encoders"])
+            for run_end_s in (5, 1):  # the end of a run, then early in the next
+                deadline = time.monotonic() + 30
+                while client.times[-1:] != [run_end_s * 10 ** 9] and time.monotonic() < deadline:
+                    publisher.publish(Clock(clock=Time(sec=run_end_s)))  # (best-effort)
+                    told = len(client.times)
+                    try:
+                        client.messages(lambda got: len(client.times) > told, timeout_s=0.2)
+                    except TimeoutError:
+                        pass
+                assert client.times[-1:] == [run_end_s * 10 ** 9]
+            client.drop()
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        viewer.send_signal(signal.SIGINT)
+        assert viewer.wait(timeout=30) == 0
