@@ -21,6 +21,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
 from graph_helpers import start_rig
@@ -372,6 +373,10 @@ def test_a_viewer_on_its_own_follows_the_next_run_s_clock(ros_env):
             if "live view at ws://" in line:
                 break
         url = line.split("live view at ")[1].split()[0]
+        # (the SDK's server speaks foxglove.sdk.v1 only: a client of the older name alone,
+        # Foxglove Studio 1.x, is refused; the README says so)
+        with pytest.raises(InvalidStatus, match="HTTP 400"):
+            connect(url, subprotocols=["foxglove.websocket.v1"], open_timeout=30)
         publisher = node.create_publisher(Clock, "clock", 10)
         with connect(url, subprotocols=SUBPROTOCOLS, open_timeout=30) as ws:
             client = Client(ws)
