@@ -17,10 +17,9 @@ The clients' clock is the rig's: each message is logged at its stamp (header.sta
 /clock's value; /diagnostics at the rig's time). The rig's time is the latest /clock
 in lockstep, else the latest sample's stamp (not the newest stamp of any topic: a
 motor torque is stamped up to the converter's delay ahead), so that the next run,
-from 0 again, is followed too. In
-lockstep (time_mode) it is also broadcast as the server's time, as foxglove_bridge
-does on sim time, so that a client plots against simulated seconds; in realtime the
-stamps are wall-clock time, the clients' own.
+from 0 again, is followed too. In lockstep (time_mode) it is also broadcast as the
+server's time, as foxglove_bridge does on sim time, so that a client plots against
+simulated seconds; in realtime the stamps are wall-clock time, the clients' own.
 """
 
 import dataclasses
