@@ -398,3 +398,13 @@ def test_a_viewer_on_its_own_follows_the_next_run_s_clock(ros_env):
         rclpy.shutdown(context=context)
         viewer.send_signal(signal.SIGINT)
         assert viewer.wait(timeout=30) == 0
+
+
+@pytest.mark.parametrize("args, words", [
+    (["-p", "port:=70000"], "port = 70000: must be 0 .. 65535"),
+    (["-p", "topics:=rig/encoders,rig/encoder"], "rig/encoder: not a topic of the rig"),
+])
+def test_the_viewer_on_its_own_stops_at_a_bad_setting_naming_it(ros_env, args, words):
+    result = subprocess.run(["ros2", "run", "rig_live_view", "live_view", "--ros-args", *args],
+                            env=ros_env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and words in result.stderr, result.stderr
