@@ -148,7 +148,9 @@ class RigMonitor(Node):
         self.next_graph_look_s = time.monotonic() + self.settings["graph_check_period_s"]
         names = [f"{ns.rstrip('/')}/{name}" for name, ns in self.get_node_names_and_namespaces()
                  if topics.clean_namespace(ns) == topics.clean_namespace(self.get_namespace())]
-        found = {n for n in names if n not in self.run_nodes and not n.startswith("/_")}
+        # (a viewer, rig_live_view, is welcome: it only reads, best-effort)
+        found = {n for n in names if n not in self.run_nodes and not n.startswith("/_")
+                 and not topics.is_viewer(n)}
         found |= {f"{n} (twice: another run on this domain, or a restarted node whose "
                   "predecessor has not left yet)" for n in set(names) if names.count(n) > 1}
         for name in sorted(found - self.foreign_nodes):
