@@ -147,10 +147,12 @@ def lag_and_leave(rig, client):
     assert "MSG: std_msgs/Header" in channels["/rig/encoders"]["schema"]
 
     client.subscribe()
-    got = client.messages(lambda got: all(
-        len(rows) >= (1 if topic == topics.DIAGNOSTICS else WANTED)
-        for topic, rows in got.items()))
-    assert all(got.values()), {t: len(r) for t, r in got.items()}
+    # (the controller's parameter changes come only when someone sets one: none here)
+    wanted = {**{t: WANTED for t in topics.LIVE_TOPICS}, topics.DIAGNOSTICS: 1,
+              topics.PARAMETER_CHANGES: 0}
+    got = client.messages(lambda got: all(len(rows) >= wanted[topic]
+                                          for topic, rows in got.items()))
+    assert all(len(got[t]) >= n for t, n in wanted.items()), {t: len(r) for t, r in got.items()}
     time.sleep(LAG_S)  # a client that stops reading: its socket and queue fill up
     client.messages(lambda got: sum(map(len, got.values())) >= 1)  # (a little more)
     # ... and leaves, mid-run
