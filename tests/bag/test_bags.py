@@ -45,9 +45,10 @@ def test_every_message_is_recorded_once(recorded):
               for t in meta["topics_with_message_count"]}
     # what the nodes publish: a sample, its command and state, a /clock each; the
     # converter also the torques for the delay after the last command
+    # (and the controller's live parameter changes: none were set)
     assert counts == {"/rig/encoders": N, "/rig/bit_load": N, "/clock": N,
                       "/rig/torque_command": N, "/rig/controller_state": N,
-                      "/rig/motor_torque": N + DELAY}
+                      "/rig/motor_torque": N + DELAY, "/rig/parameter_changes": 0}
     assert meta["message_count"] == sum(counts.values())
 
 
@@ -113,7 +114,7 @@ def test_rosbags_reads_every_message_with_types_and_qos(recorded):
         for connection, _, raw in reader.messages():
             reader.deserialize(raw, connection.msgtype)
             decoded[connection.topic] = decoded.get(connection.topic, 0) + 1
-    assert decoded == expected
+    assert decoded == {topic: n for topic, n in expected.items() if n}
     for t in meta["topics_with_message_count"]:
         assert t["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
         assert len(t["topic_metadata"]["type_description_hash"]) == len("RIHS01_") + 64
