@@ -263,7 +263,7 @@ def test_splitting_by_duration_keeps_every_message_once(tmp_path, ros_env):
             messages = [m for _, _, m in make_reader(f).iter_messages()]
         assert len(messages) == entry["message_count"] > 0
         log_times = [m.log_time for m in messages]  # what the split goes by
-        assert (max(log_times) - min(log_times)) / 1e9 < 0.5
+        assert (max(log_times) - min(log_times)) / 1e9 <= 0.5  # (rosbag2: split beyond it)
         stamps += [m.publish_time for m in messages]
     assert sorted(stamps) == [i * 1_000_000 for i in range(count)]
     assert meta["message_count"] == count

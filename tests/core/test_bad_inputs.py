@@ -52,7 +52,7 @@ CASES = [
     (["rig_bag", "record", "-o", "{d}/b1", "--all", "--max-duration", "-1"], 2,
      "--max-duration -1: must be > 0 s"),
     (["rig_bag", "record", "-o", "{d}/b2", "--all", "--max-size", "0"], 2,
-     "--max-size 0: must be >= 1 byte"),
+     "--max-size 0: must be >= 1024 bytes"),
     (["rig_bag", "record", "-o", "/proc/rig_bag", "--all"], 2, "No such file or directory"),
     (["rig_bag", "info", "/nonexistent_bag"], 2, "no such bag"),
     ([RUN_RIG, "--wrap", "rig_sim=nice"], 2, "--wrap rig_sim: not a node of the run"),

@@ -26,7 +26,9 @@ class _File:
 
 
 class BagWriter:
-    """Writes a rosbag2 directory; split into files by log-time span or size."""
+    """Writes a rosbag2 directory; split into files by log-time span or size, as
+    rosbag2 splits (a file spanning more than ``split_duration_ns``, or of
+    ``split_size_bytes`` or more, is closed before the next message is written)."""
 
     def __init__(self, directory, compression="zstd", split_duration_ns=None,
                  split_size_bytes=None, custom_data=None, library="rig_bag"):
@@ -124,9 +126,17 @@ class BagWriter:
             self.flush(self.last_flush_ns)
 
     def _split_due(self, f, log_time_ns):
-        if self.split_duration_ns and log_time_ns - f.start_ns >= self.split_duration_ns:
+        """rosbag2's SequentialWriter::should_split_bagfile: the file spans more than
+        the duration, or has reached the size (what was handed to the file so far;
+        the chunk being filled is not in it yet)."""
+        if self.split_duration_ns and log_time_ns - f.start_ns > self.split_duration_ns:
             return True
-        return bool(self.split_size_bytes) and f.path.stat().st_size >= self.split_size_bytes
+        return bool(self.split_size_bytes) and f.stream.tell() >= self.split_size_bytes
+
+    def split(self):
+        """Close the file now and go on in the next one (rosbag2's ~/split_bagfile)."""
+        self._close_file()
+        self._open_file()
 
     def close(self):
         """Finish the open file and write metadata.yaml."""
