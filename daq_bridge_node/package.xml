@@ -14,6 +14,8 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <!-- no rosdep key: nidaqmx (PyPI nidaqmx; rosdistro has none): only the nidaqmx
+       backend needs it, and NI's driver; requirements.txt installs the package -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -11,9 +11,16 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>          <!-- rigctl fit -->
+  <exec_depend>python3-numba</exec_depend>          <!-- the compiled kernels -->
+  <exec_depend>python3-rosbags-pip</exec_depend>    <!-- (pip: rosbags) the types of simulated runs' bags -->
+  <exec_depend>mcap-ros2-support</exec_depend>      <!-- (pip: mcap-ros2-support) decoding bags -->
+  <!-- no rosdep key: mcap (PyPI mcap; rosdistro has none): the bag reader and writer;
+       requirements.txt installs it (mcap-ros2-support also pulls it in) -->
+  <!-- where the ROS environment is there: the installed config files -->
+  <exec_depend>ament_index_python</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-scipy</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -1,0 +1,144 @@
+"""Every package's package.xml declares every import of its code (issue 17, item 6),
+as `rosdep install --from-paths .` needs them.
+
+The imports are read with ast from each ament_python package's .py files (setup.py,
+build tooling, left out): `import x`, `from x import y` (not relative ones), and
+importlib.import_module("x") with a literal name, wherever they are (a lazy import
+inside a function is a dependency too). The standard library
+(sys.stdlib_module_names) needs nothing; the project's own packages and ROS
+packages are declared by their package names; a third-party module by its rosdep
+key (ROSDEP_KEYS); one that rosdistro has no key for is named in a comment
+`no rosdep key: NAME` of the package.xml (NO_ROSDEP_KEY). An exec dependency is a
+<depend> or <exec_depend>.
+"""
+
+import ast
+import sys
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from helpers import ROOT
+
+# import name -> rosdep key, as in ros/rosdistro rosdep/python.yaml (looked up at
+# 8468e88ccd, 2026-08-22).
+ROSDEP_KEYS = {
+    "numpy": "python3-numpy",
+    "yaml": "python3-yaml",
+    "scipy": "python3-scipy",
+    "matplotlib": "python3-matplotlib",
+    "numba": "python3-numba",
+    "tqdm": "python3-tqdm",
+    "mcap_ros2": "mcap-ros2-support",      # (pip: mcap-ros2-support)
+    "rosbags": "python3-rosbags-pip",      # (pip: rosbags)
+    "websockets": "python3-websockets",
+    "pytest": "python3-pytest",
+}
+# import name -> the PyPI package that rosdistro has no rosdep key for (there is no
+# python3-mcap, python3-nidaqmx or foxglove key; requirements.txt installs them).
+NO_ROSDEP_KEY = {
+    "mcap": "mcap",
+    "nidaqmx": "nidaqmx",
+    "foxglove": "foxglove-sdk",
+}
+NO_KEY_COMMENT = "no rosdep key:"
+
+
+def ament_python_packages():
+    """The package folders of the repository (not the workspace's copies)."""
+    found = []
+    for xml in sorted(ROOT.glob("*/package.xml")):
+        build_type = ET.parse(xml).getroot().find("export/build_type")
+        if build_type is not None and build_type.text == "ament_python":
+            found.append(xml.parent)
+    return found
+
+
+def imports_of(package_dir):
+    """{top-level module: [file:line, ...]} imported by the package's code."""
+    found = {}
+
+    def add(name, path, node):
+        found.setdefault(name.split(".")[0], []).append(
+            f"{path.relative_to(package_dir)}:{node.lineno}")
+    for path in sorted(package_dir.rglob("*.py")):
+        if path == package_dir / "setup.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.Import):
+                for alias in node.names:
+                    add(alias.name, path, node)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                add(node.module, path, node)
+            elif isinstance(node, ast.Call) and node.args \
+                    and isinstance(node.args[0], ast.Constant) \
+                    and isinstance(node.args[0].value, str) \
+                    and getattr(node.func, "attr", getattr(node.func, "id", "")) == "import_module":
+                add(node.args[0].value, path, node)
+    return found
+
+
+def declared(package_xml):
+    """(exec dependencies, names in `no rosdep key:` comments) of a package.xml."""
+    parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
+    root = ET.parse(package_xml, parser=parser).getroot()
+    exec_deps = {e.text.strip() for e in root if e.tag in ("depend", "exec_depend")}
+    no_key = set()
+    for element in root.iter():
+        if element.tag is ET.Comment and NO_KEY_COMMENT in element.text:
+            names = element.text.split(NO_KEY_COMMENT, 1)[1].split("(")[0]
+            no_key.update(n.strip() for n in names.replace(",", " ").split())
+    return exec_deps, no_key
+
+
+def is_ros_package(name):
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    try:
+        get_package_prefix(name)
+        return True
+    except (PackageNotFoundError, ValueError):
+        return False
+
+
+PACKAGES = ament_python_packages()
+
+
+def test_every_package_of_the_repository_is_checked():
+    names = {p.name for p in PACKAGES}
+    assert {"rig_core", "rig_ros", "rig_bag", "rig_sim_node", "smc_controller_node",
+            "actuator_node", "daq_bridge_node", "example_controller_node"} <= names
+
+
+@pytest.mark.parametrize("package_dir", PACKAGES, ids=[p.name for p in PACKAGES])
+def test_package_xml_declares_every_import(package_dir):
+    own = {p.name for p in PACKAGES}
+    exec_deps, no_key = declared(package_dir / "package.xml")
+    missing = []
+    for name, where in sorted(imports_of(package_dir).items()):
+        if name in sys.stdlib_module_names or name == package_dir.name:
+            continue
+        if name in NO_ROSDEP_KEY:
+            if NO_ROSDEP_KEY[name] not in no_key:
+                missing.append(f"{name} (no rosdep key: a comment '<!-- {NO_KEY_COMMENT} "
+                               f"{NO_ROSDEP_KEY[name]} ... -->'; imported at {where[0]})")
+            continue
+        if name in ROSDEP_KEYS:
+            key = ROSDEP_KEYS[name]
+        elif name in own or is_ros_package(name):
+            key = name
+        else:
+            missing.append(f"{name}: neither a ROS package nor in ROSDEP_KEYS / NO_ROSDEP_KEY "
+                           f"of this test (imported at {where[0]})")
+            continue
+        if key not in exec_deps:
+            missing.append(f"<exec_depend>{key}</exec_depend> (import {name} at {where[0]})")
+    assert not missing, f"{package_dir.name}/package.xml lacks: " + "; ".join(missing)
+
+
+def test_the_scan_sees_lazy_and_dynamic_imports(tmp_path):
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "m.py").write_text(
+        "import os\nfrom . import sibling\n\ndef f():\n    import numpy as np\n"
+        "    return importlib.import_module('nidaqmx')\n")
+    (tmp_path / "setup.py").write_text("import setuptools\n")
+    assert set(imports_of(tmp_path)) == {"os", "numpy", "nidaqmx"}
