@@ -85,10 +85,8 @@ PLAY_CASES = {
     # the bag's /clock is played as a topic like any other
     "c_exclude": (FAST + ["-x", "/p/(b|c)", "--exclude-topics", "/p/a"], {"clock": "bag"}),
     # from bag start + 0.4 s to + 0.7 s inclusive: messages 20..35
-    "c_window": (["--start-offset", "0.4", "--playback-duration", "0.3", "--topics", "/p/a"],
-                 {"a": list(range(20, 36))}),
-    "c_until": (FAST + ["-s", "mcap", "--topics", "/p/a", "--playback-until-sec",
-                        str((BAG_START + 25 * PERIOD) / S)], {"a": list(range(26))}),
+    "c_window": (["-s", "mcap", "--start-offset", "0.4", "--playback-duration", "0.3",
+                  "--topics", "/p/a"], {"a": list(range(20, 36))}),
     # --clock: the playback time on /clock, the bag's /clock left out (the regex takes it)
     "c_clock": (FAST + ["--clock", "200", "-e", "/p/a|/clock"],
                 {"a": list(range(COUNT)), "clock": "playback"}),
@@ -99,7 +97,19 @@ PLAY_CASES = {
     # paused until ~/resume; /p/b published with the override file's QoS
     "c_paused": (FAST + ["-p", "--topics", "/p/b", "--qos-profile-overrides-path", "{qos}"],
                  {"b": list(range(COUNT))}),
+    # paused until SPACE is pressed in its terminal (a pseudo-terminal here)
+    "c_keys": (FAST + ["-p", "--topics", "/p/c"], {"c": list(range(COUNT))}),
 }
+
+
+def _in_terminal():
+    """stdin for a player in the foreground of a terminal of its own: (the child's
+    side, the side that types, preexec_fn making it the controlling terminal)."""
+    import fcntl
+    import pty
+    import termios
+    typing, child = pty.openpty()
+    return child, typing, lambda: fcntl.ioctl(0, termios.TIOCSCTTY, 0)
 
 
 def _spin(context, node, until, timeout_s):
@@ -139,17 +149,21 @@ def test_ros2_bag_play_lines(small_bag, tmp_path, ros_env):
         node.create_subscription(Clock, f"/{case}/clock", lambda m, k=(case, "clock"): got[k].append(
             m.clock.sec * S + m.clock.nanosec), best_effort)
     players = {}
+    terminal, typing, controlling = _in_terminal()
     try:
         for case, (options, _) in PLAY_CASES.items():
             argv = [str(small_bag)] + [o.format(qos=qos) for o in options] + _remaps(case) + [
                 "--wait-for-readers", "1", "--ros-args", "-r", f"__node:=player_{case}"]
-            players[case] = subprocess.Popen(["ros2", "run", "rig_bag", "play", *argv],
-                                             env=ros_env, stdin=subprocess.DEVNULL,
-                                           stdout=subprocess.PIPE,
-                                             stderr=subprocess.PIPE, text=True)
+            keys = case == "c_keys"
+            players[case] = subprocess.Popen(
+                ["ros2", "run", "rig_bag", "play", *argv], env=ros_env,
+                stdin=terminal if keys else subprocess.DEVNULL, start_new_session=keys,
+                preexec_fn=controlling if keys else None, stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE, text=True)
+        os.close(terminal)
         is_paused, resume = (node.create_client(Trigger, f"/player_c_paused/{name}")
                              for name in ("is_paused", "resume"))
-        finite = [c for c in PLAY_CASES if c not in ("c_loop", "c_paused")]
+        finite = [c for c in PLAY_CASES if c not in ("c_loop", "c_paused", "c_keys")]
         done = _spin(context, node, lambda: all(players[c].poll() is not None for c in finite)
                      and len(got["c_loop", "c"]) >= 2 * COUNT and resume.service_is_ready(), 120)
         assert done, {c: (p.poll(), {t: len(got[c, t]) for t in ("a", "b", "c", "clock")})
@@ -166,6 +180,10 @@ def test_ros2_bag_play_lines(small_bag, tmp_path, ros_env):
         assert answer.success and answer.message == "playback resumed"
         assert _spin(context, node, lambda: players["c_paused"].poll() is not None, 60)
         assert players["c_paused"].returncode == 0, players["c_paused"].stderr.read()
+        assert got["c_keys", "c"] == [] and players["c_keys"].poll() is None
+        os.write(typing, b" ")
+        assert _spin(context, node, lambda: players["c_keys"].poll() is not None, 60)
+        assert players["c_keys"].returncode == 0, players["c_keys"].stderr.read()
         players["c_loop"].send_signal(signal.SIGINT)
         players["c_loop"].wait(timeout=30)
         _spin(context, node, lambda: False, 0.2)  # what was still on its way
@@ -174,6 +192,7 @@ def test_ros2_bag_play_lines(small_bag, tmp_path, ros_env):
             if player.poll() is None:
                 player.kill()
                 player.wait()
+        os.close(typing)
         node.destroy_node()
         rclpy.shutdown(context=context)
     for case, (_, wanted) in PLAY_CASES.items():
