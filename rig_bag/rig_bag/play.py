@@ -22,7 +22,6 @@ import rclpy
 import yaml
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
@@ -162,17 +161,16 @@ class Player(Node):
         self.args = args
         self.stopping = False
         self.damage = []  # what a damaged bag lost (said once, at the end)
-        name, namespace = self.get_name(), self.get_namespace()
-        expand = lambda topics: tuple(expand_topic_name(t, name, namespace) for t in topics)  # noqa: E731
         self.clock_pub = None
-        exclude = expand(args.exclude_topics)
+        exclude = r2.expand_names(self, args.exclude_topics, "--exclude-topics")
         if args.clock or args.clock_topics or args.clock_topics_all:
             self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC.lstrip("/"), CLOCK_QOS)
         if args.clock:  # the bag's own /clock is left out (rosbag2 adds it to the excluded)
-            exclude += (expand_topic_name(CLOCK_TOPIC.lstrip("/"), name, namespace),)
-        self.selection = PlaySelection(topics=expand(args.topics), regex=args.regex,
-                                       exclude_regex=args.exclude_regex, exclude_topics=exclude)
-        self.clock_triggers = set(expand(args.clock_topics))
+            exclude += r2.expand_names(self, [CLOCK_TOPIC.lstrip("/")], "--clock")
+        self.selection = PlaySelection(topics=r2.expand_names(self, args.topics, "--topics"),
+                                       regex=args.regex, exclude_regex=args.exclude_regex,
+                                       exclude_topics=exclude)
+        self.clock_triggers = set(r2.expand_names(self, args.clock_topics, "--clock-topics"))
         self.publishers_by_topic = {}
         for topic, (type_name, qos_yaml, _) in topic_table(args.bag_path, damage=[]).items():
             if not self.selection.allows(topic, type_name):

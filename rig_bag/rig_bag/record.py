@@ -31,7 +31,6 @@ import time
 from dataclasses import replace
 
 import rclpy
-from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -304,14 +303,12 @@ class Recorder(Node):
         self.get_logger().set_level(getattr(rclpy.logging.LoggingSeverity,
                                             args.log_level.upper()))
         self.args = args
-        # topic names as ros2 bag takes them: a relative one is in the node's namespace
-        name, namespace = self.get_name(), self.get_namespace()
-        expand = lambda topics: tuple(expand_topic_name(t, name, namespace) for t in topics)  # noqa: E731
-        self.topics = expand(args.topics)
+        self.topics = r2.expand_names(self, args.topics, "--topics")
         self.selection = RecordSelection(
             all_topics=args.all or args.all_topics, topics=self.topics,
             topic_types=tuple(args.topic_types), regex=args.regex,
-            exclude_regex=args.exclude_regex, exclude_topics=expand(args.exclude_topics),
+            exclude_regex=args.exclude_regex,
+            exclude_topics=r2.expand_names(self, args.exclude_topics, "--exclude-topics"),
             exclude_topic_types=tuple(args.exclude_topic_types),
             include_hidden=args.include_hidden_topics,
             include_unpublished=args.include_unpublished_topics,
@@ -528,6 +525,10 @@ def main(argv=None):
     rclpy.init(args=ros, signal_handler_options=SignalHandlerOptions.NO)
     try:
         recorder = Recorder(args)
+    except ValueError as exc:  # (a topic name that is not one)
+        print(f"record: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
     except (BagError, OSError) as exc:  # (an output folder that cannot be made)
         print(f"record: error: {args.output}: {getattr(exc, 'strerror', None) or exc}",
               file=sys.stderr)

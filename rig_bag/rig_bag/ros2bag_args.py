@@ -90,6 +90,21 @@ def add_storage_argument(parser, default):
                                 "; by default detected"))
 
 
+def expand_names(node, topics, option):
+    """Topic names as ros2 bag takes them (rclcpp::expand_topic_or_service_name): a
+    relative name is in the node's namespace, ~ its name. ValueError naming the
+    option and the name for one that is not a topic name."""
+    from rclpy.expand_topic_name import expand_topic_name
+    expanded = []
+    for topic in topics:
+        try:
+            expanded.append(expand_topic_name(topic, node.get_name(), node.get_namespace()))
+        except ValueError as exc:
+            why = str(exc).split(", at /")[0]  # (without rcl's source location)
+            raise ValueError(f"{option} {topic!r}: not a topic name ({why})") from None
+    return tuple(expanded)
+
+
 def check_storage(parser, storage):
     if storage not in ("", STORAGE_ID):
         parser.error(f"-s/--storage {storage}: rig_bag reads and writes MCAP bags only "

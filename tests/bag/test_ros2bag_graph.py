@@ -12,12 +12,9 @@ before a message once it spans more than -d seconds or has reached -b bytes.
 """
 
 import os
-import re
 import signal
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pytest
 import rclpy
@@ -146,8 +143,10 @@ def test_ros2_bag_play_lines(small_bag, tmp_path, ros_env):
                 WrenchStamped, f"/{case}/{topic}",
                 lambda m, k=(case, topic): got[k].append(int(m.wrench.torque.z)), reliable)
         got[case, "clock"] = []
-        node.create_subscription(Clock, f"/{case}/clock", lambda m, k=(case, "clock"): got[k].append(
-            m.clock.sec * S + m.clock.nanosec), best_effort)
+        node.create_subscription(
+            Clock, f"/{case}/clock",
+            lambda m, k=(case, "clock"): got[k].append(m.clock.sec * S + m.clock.nanosec),
+            best_effort)
     players = {}
     terminal, typing, controlling = _in_terminal()
     try:

@@ -54,6 +54,8 @@ CASES = [
     (["rig_bag", "record", "-o", "{d}/b2", "--all", "--max-size", "0"], 2,
      "--max-size 0: must be >= 1024 bytes"),
     (["rig_bag", "record", "-o", "/proc/rig_bag", "--all"], 2, "No such file or directory"),
+    (["rig_bag", "record", "-o", "{d}/b3", "--topics", "rig/a b"], 2,
+     "--topics 'rig/a b': not a topic name (topic name 'rig/a b' is invalid"),
     (["rig_bag", "info", "/nonexistent_bag"], 2, "no such bag"),
     ([RUN_RIG, "--wrap", "rig_sim=nice"], 2, "--wrap rig_sim: not a node of the run"),
     ([RUN_RIG, "--wrap", "rig_sim_node="], 2, "--wrap needs NODE=COMMAND"),
@@ -75,4 +77,4 @@ def test_bad_input_is_refused_in_one_line(files, ros_env, argv, status, words):
     assert "Traceback" not in result.stderr and result.stdout == ""
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert words in lines[-1], result.stderr
-    assert not list(files.glob("rig_run.*")) and not list(files.glob("b[12]"))
+    assert not list(files.glob("rig_run.*")) and not list(files.glob("b[123]"))
