@@ -58,7 +58,7 @@ def build_parser():
     r2.add_storage_argument(parser, default="")
     parser.add_argument("--read-ahead-queue-size", type=int, default=1000,
                         help="no effect here: messages are read from the file as they are "
-                             "played (said at start when given)")
+                             "played (said at start when set)")
     parser.add_argument("-r", "--rate", type=r2.check_positive_float, default=1.0,
                         help="rate at which to play back messages (> 0; default 1.0)")
     parser.add_argument("--topics", type=str, default=[], metavar="topic", nargs="+",
@@ -188,8 +188,8 @@ class Player(Node):
         first = next(iter_raw(args.bag_path, damage=[]), None)
         self.bag_start_ns = first.log_time_ns if first is not None else 0
         self.clock = PlayerClock(self.bag_start_ns, rate=args.rate, paused=True)
-        self.control_services = add_pause_services(self, self.clock.pause, self.clock.resume,
-                                           lambda: self.clock.paused, "playback")
+        self.control_services = add_pause_services(
+            self, self.clock.pause, self.clock.resume, lambda: self.clock.paused, "playback")
         if args.clock:
             self.create_timer(1.0 / args.clock, self.publish_clock)
         self.keys = None

@@ -156,6 +156,7 @@ def play(messages, bag_start_ns, publish, options, clock, ok=lambda: True,
             if not ok():
                 break
         clock.jump(start_ns)
+        before = published
         for log_ns, message in messages():
             if log_ns < start_ns:
                 continue
@@ -166,6 +167,7 @@ def play(messages, bag_start_ns, publish, options, clock, ok=lambda: True,
         # paused at the end: stay until resumed, as rosbag2 does
         while ok() and clock.paused:
             clock.sleep_until(clock.now(), ok)
-        if not options.loop:
+        # (a loop that played nothing would play nothing forever: rosbag2 spins, we stop)
+        if not options.loop or published == before:
             break
     return published

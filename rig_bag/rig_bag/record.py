@@ -146,7 +146,7 @@ def build_parser():
                              "log time (0: no split)")
     parser.add_argument("--max-cache-size", type=int, default=100 * 1024 * 1024, metavar="BYTES",
                         help="no effect here: the writer holds one MCAP chunk (1 MiB, at most "
-                             "1 s of log time; said at start when given)")
+                             "1 s of log time; said at start when set)")
     parser.add_argument("--disable-keyboard-controls", action="store_true",
                         help="no SPACE key for pausing/resuming")
     parser.add_argument("--start-paused", action="store_true",

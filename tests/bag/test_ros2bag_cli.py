@@ -289,6 +289,8 @@ def test_delay_comes_before_each_loop_and_loop_restarts_at_the_start():
     assert len(looped) == 200
     assert [t for _, t in offsets(looped[:6])] == [0.0, 0.1, 0.2] * 2
     assert offsets(looped[:6])[3][0] == pytest.approx(0.2 + 1.0 + 1.0, abs=1e-6)
+    # a loop with nothing in its window ends (instead of spinning forever)
+    assert run_playback(loop=True, start_offset_s=5.0) == []
 
 
 def test_start_paused_waits_for_resume_and_pause_stops_the_time():

@@ -143,10 +143,11 @@ def test_ros2_bag_play_lines(small_bag, tmp_path, ros_env):
                 WrenchStamped, f"/{case}/{topic}",
                 lambda m, k=(case, topic): got[k].append(int(m.wrench.torque.z)), reliable)
         got[case, "clock"] = []
+        # the bag's /clock comes reliable; the player's own best effort (rosbag2's ClockQoS)
         node.create_subscription(
             Clock, f"/{case}/clock",
             lambda m, k=(case, "clock"): got[k].append(m.clock.sec * S + m.clock.nanosec),
-            best_effort)
+            reliable if wanted.get("clock") == "bag" else best_effort)
     players = {}
     terminal, typing, controlling = _in_terminal()
     try:
@@ -163,10 +164,14 @@ def test_ros2_bag_play_lines(small_bag, tmp_path, ros_env):
         is_paused, resume = (node.create_client(Trigger, f"/player_c_paused/{name}")
                              for name in ("is_paused", "resume"))
         finite = [c for c in PLAY_CASES if c not in ("c_loop", "c_paused", "c_keys")]
-        done = _spin(context, node, lambda: all(players[c].poll() is not None for c in finite)
-                     and len(got["c_loop", "c"]) >= 2 * COUNT and resume.service_is_ready(), 120)
-        assert done, {c: (p.poll(), {t: len(got[c, t]) for t in ("a", "b", "c", "clock")})
-                      for c, p in players.items()}
+        failed = lambda: any(p.poll() not in (None, 0) for p in players.values())  # noqa: E731
+        done = _spin(context, node, lambda: failed() or (
+            all(players[c].poll() is not None for c in finite)
+            and len(got["c_loop", "c"]) >= 2 * COUNT and resume.service_is_ready()), 120)
+        assert done and not failed(), {
+            c: (p.poll(), {t: len(got[c, t]) for t in ("a", "b", "c", "clock")},
+                p.stderr.read()[-2000:] if p.poll() not in (None, 0) else "")
+            for c, p in players.items()}
         for case in finite:
             assert players[case].wait() == 0, (case, players[case].stderr.read())
         # the paused player's publisher took the override's QoS (the bag says volatile)
@@ -201,8 +206,10 @@ def test_ros2_bag_play_lines(small_bag, tmp_path, ros_env):
             if topic == "clock":
                 if expected == "bag":      # the bag's /clock, played as a topic
                     assert received == [(BAG_CLOCK_S + i) * S for i in range(COUNT)], case
-                elif expected == "log_times":
-                    assert received == [_log_time(i) for i in range(COUNT)], case
+                elif expected == "log_times":  # (best effort: one may be lost)
+                    log_times = [_log_time(i) for i in range(COUNT)]
+                    assert received and set(received) <= set(log_times), case
+                    assert received == sorted(received), case
                 elif expected == "playback":  # never a value of the bag's /clock
                     assert received and all(BAG_START <= t <= BAG_START + 60 * S
                                             for t in received), case
