@@ -306,6 +306,7 @@ def test_ros2_bag_record_lines(tmp_path, ros_env):
                                                offered_deadline if t == "/t/a" else reliable)
                       for t in T_TOPICS}
         resume = node.create_client(Trigger, "/r_paused/resume")
+        split = node.create_client(Trigger, "/r_regex/split_bagfile")
         matched = _spin(context, node, lambda: resume.service_is_ready() and all(
             publishers[t].get_subscription_count() >= n for t, n in readers.items()), 120)
         assert matched, ({t: p.get_subscription_count() for t, p in publishers.items()},
@@ -330,6 +331,8 @@ def test_ros2_bag_record_lines(tmp_path, ros_env):
         publish(0)
         answer = _call(context, node, resume)
         assert answer.success and answer.message == "recording resumed"
+        answer = _call(context, node, split)  # (rosbag2's ~/split_bagfile)
+        assert answer.success and answer.message == "writing r_regex_1.mcap"
         publish(PHASE)
     finally:
         node.destroy_node()
@@ -346,6 +349,12 @@ def test_ros2_bag_record_lines(tmp_path, ros_env):
             # paused: what came before ~/resume was answered is not in the bag
             expected = everything[PHASE:] if case == "r_paused" else everything
             assert values[topic] == expected, (case, topic)
+    # split between the phases: the first file holds the first phase, the second the rest
+    spans = _check_split_files(tmp_path / "r_regex")
+    assert len(spans) == 2 and spans[0][2] < spans[1][1]
+    meta = yaml.safe_load((tmp_path / "r_regex" / "metadata.yaml").read_text())
+    assert [f["message_count"] for f in meta["rosbag2_bagfile_information"]["files"]] == \
+        [3 * PHASE, 3 * PHASE]  # (what had come before the split was written first)
     # -b 4096: each file but the last reached 4096 bytes before the next one began
     sizes = _check_split_files(tmp_path / "r_size")
     assert len(sizes) >= 2 and all(size >= 4096 for size, _, _ in sizes[:-1])
