@@ -1,8 +1,11 @@
 """The hardware behind the DAQ bridge: one small interface, two backends (the
 pattern of ros2_control's hardware interfaces and their mock hardware).
 
-    open(write_safe=True)  connect, write the safe torque (unless told not to), start
-                           the sample clock
+    connect(write_safe=True)
+                           create the channels, write the safe torque (unless told not
+                           to); the sample clock does not run yet
+    start()                start the sample clock
+    open(write_safe=True)  connect(), then start()
     read() -> Sample       block until the next sample instant; SI units
     write(torque_nm)       set the converter's torque input; held until the next write
     applied_torque_nm()    the motor torque now: the converter's estimate if there is one,
@@ -10,7 +13,9 @@ pattern of ros2_control's hardware interfaces and their mock hardware).
     close(write_safe=True) write the safe torque (unless told not to), then release
 
 ModelBackend is the core's plant and converter emulator in-process; NidaqmxBackend
-the NI DAQ of the rig. Both are ROS-free.
+the NI DAQ of the rig. Both are ROS-free. (daq_bridge_node connects when it is
+configured and starts the sample clock when its run begins: an inactive bridge
+leaves no hardware samples queuing up.)
 """
 
 import importlib
@@ -67,6 +72,10 @@ class ModelBackend:
         self.opened = False
 
     def open(self, write_safe=True):
+        self.connect(write_safe)
+        self.start()
+
+    def connect(self, write_safe=True):
         self.state = rest_state()
         self.instruments = Instruments(self.params)
         # The converter holds the open-loop torque until the first command is tau old.
@@ -80,6 +89,9 @@ class ModelBackend:
         torque_on_bit(self.state, self.plant, self.bit)
         converter_output(self.delay_line, self.head, 0.0, self.converter)
         self.opened = True
+
+    def start(self):
+        """(realtime: read() paces from the first read on, like a clock started now)"""
 
     def read(self):
         if self.samples_read > 0:
@@ -163,6 +175,12 @@ class NidaqmxBackend:
         raise DaqError(f"NI-DAQmx: {what}: {exc}") from None
 
     def open(self, write_safe=True):
+        self.connect(write_safe)
+        self.start()
+
+    def connect(self, write_safe=True):
+        """The tasks and their channels, and the safe torque written; the counters and
+        the sample clock are armed by start()."""
         self.nidaqmx = nidaqmx = import_nidaqmx()
         c = importlib.import_module("nidaqmx.constants")
         self.history = new_angle_history(self.window_samples)  # [top, bit] angles
@@ -208,15 +226,20 @@ class NidaqmxBackend:
             if write_safe:
                 what = "writing the safe torque"
                 self.write(self.safe_torque_nm)
-            what = "starting the counters"
-            for task in self.counters.values():  # armed first: they sample on the AI clock
-                task.start()
-            what = "starting the analog inputs (the sample clock)"
-            self.ai.start()
         except Exception as exc:  # noqa: BLE001 - every DAQmx failure is reported the same way
             if isinstance(exc, DaqError):
                 self._release()
                 raise
+            self._fail(what, exc)
+
+    def start(self):
+        what = "starting the counters"
+        try:
+            for task in self.counters.values():  # armed first: they sample on the AI clock
+                task.start()
+            what = "starting the analog inputs (the sample clock)"
+            self.ai.start()
+        except Exception as exc:  # noqa: BLE001
             self._fail(what, exc)
 
     def _task(self, nidaqmx, name):

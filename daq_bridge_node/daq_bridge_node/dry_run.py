@@ -1,6 +1,7 @@
 """`daq_bridge_node --dry-run`: open the configured channels, read, print one scaled
 sample beside its raw counts and volts, and the command scaling, writing nothing.
-The check to make before the first run on the rig."""
+The check to make before the first run on the rig: what the node's configure
+transition opens, without a ROS graph, never activated."""
 
 import argparse
 import sys
@@ -9,7 +10,7 @@ from rig_core import params as rig_params
 from rig_core.params import ParameterError
 
 from . import config as daq_config
-from .backends import DaqError, ModelBackend, NidaqmxBackend
+from .backends import DaqError, make_backend
 
 # Two samples, so that the velocity (a backward difference) is a real one.
 SAMPLES = 2
@@ -38,10 +39,8 @@ def dry_run(argv, out=sys.stdout):
     except ParameterError as exc:
         print(f"daq_bridge_node: error: {exc}", file=sys.stderr)
         return 2
-    if config.backend == "model":
-        backend = ModelBackend(params, config.safety.safe_torque_nm)
-    else:
-        backend = NidaqmxBackend(config, params.run.sample_period_s)
+    # the backend the node's configure opens, without its safe-torque write
+    backend = make_backend(config, params, realtime=False)
     print(f"dry run: {backend.describe()}; config {config.source}; "
           f"h = {params.run.sample_period_s} s; nothing is written", file=out)
     try:
