@@ -8,7 +8,7 @@ subscription of sim time where a node is on it): it drains them with ``take_mess
 wait set only when nothing is queued. Services and
 parameter requests are served by an executor in a background thread, which never
 sees the subscriptions or the publishers' event handlers (their callback group
-refuses the executor).
+refuses the executor); a lifecycle node's transitions run there too (call()).
 
 Control topics are taken only from the writers the run expects (``expected_writers``:
 topic -> node name): each message is taken with its writer's GID (rig_ros.rcl_take)
@@ -43,6 +43,8 @@ GRAPH_LOOKUP_S = 5.0
 HELD_CHECK_PERIOD_S = 0.01
 # What the graph lists for an endpoint whose node it does not know yet.
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+# call(): how often to look whether the service thread has done the work.
+CALL_POLL_S = 0.005
 
 
 class _InboxGroup(CallbackGroup):
@@ -399,6 +401,17 @@ class Inbox:
             if not self.ok():
                 return False
             time.sleep(period_s)
+
+    def call(self, function):
+        """Run function() in the service thread and return what it returned (or raise
+        what it raised): a lifecycle node's own transitions (autostart, the end of its
+        run) then run one at a time with those that service calls ask for."""
+        task = self._executor.create_task(function)
+        while not task.done():
+            if not self._thread.is_alive():
+                raise RuntimeError("the service thread has stopped")
+            time.sleep(CALL_POLL_S)
+        return task.result()
 
     def close(self):
         """Stop the service thread (before the node is destroyed)."""

@@ -181,8 +181,9 @@ def flush(node):
                                       f"every message within {timeout_s} s")
 
 
-def _wait_for(node, count, current, what):
-    ok = node.inbox.ok if hasattr(node, "inbox") else node.context.ok
+def _wait_for(node, count, current, what, ok=None):
+    if ok is None:
+        ok = node.inbox.ok if hasattr(node, "inbox") else node.context.ok
     started = time.monotonic()
     said = False
     while current() < count:
@@ -223,10 +224,10 @@ def expected_writers(setting):
     return writers
 
 
-def wait_for_all_readers(node, publishers, setting, plant="sim"):
+def wait_for_all_readers(node, publishers, setting, plant="sim", ok=None):
     """wait_for_readers for each publisher, as many as the expected_readers setting says."""
     readers = expected_readers(setting, plant)
-    return all(wait_for_readers(node, p, readers.get(p.topic_name, 0)) for p in publishers)
+    return all(wait_for_readers(node, p, readers.get(p.topic_name, 0), ok) for p in publishers)
 
 
 def settle(node, seconds):
@@ -239,20 +240,21 @@ def settle(node, seconds):
         node.inbox.spin_once(min(DISCOVERY_POLL_S * 10, max(0.0, deadline - time.monotonic())))
 
 
-def wait_for_readers(node, publisher, count):
+def wait_for_readers(node, publisher, count, ok=None):
     """Block until ``count`` readers are matched to ``publisher``: a reliable, volatile
     writer delivers nothing to a reader that matches after the message was sent.
 
     Discovery runs in the middleware's threads, so this only polls; it takes no
-    message (those stay queued) and returns False if the node is shut down."""
+    message (those stay queued) and returns False if the node is shut down (or
+    ``ok()``, where given, turns false: a managed node deactivated meanwhile)."""
     return _wait_for(node, count, publisher.get_subscription_count,
-                     f"reader(s) of {publisher.topic_name}")
+                     f"reader(s) of {publisher.topic_name}", ok)
 
 
-def wait_for_writers(node, subscription, count):
+def wait_for_writers(node, subscription, count, ok=None):
     """Block until ``count`` writers are matched to ``subscription``."""
     return _wait_for(node, count, subscription.get_publisher_count,
-                     f"writer(s) of {subscription.topic_name}")
+                     f"writer(s) of {subscription.topic_name}", ok)
 
 
 class ReaderWatch:
