@@ -4,6 +4,11 @@
 # rig_core's config/rig.yaml and the run's --params-file.
 daq_bridge_node:
   ros__parameters:
+    autostart: false           # true: configure and activate at start (by hand: ros2 run
+                               # daq_bridge_node daq_bridge_node --ros-args -p autostart:=true);
+                               # false: a managed node's start, unconfigured with the DAQ
+                               # closed until `ros2 lifecycle set /daq_bridge_node configure`,
+                               # then `activate` (run_rig.sh --plant daq does that)
     time_mode: lockstep        # lockstep (model backend only): owns time like rig_sim_node;
                                # realtime: paced by the hardware's sample clock
     daq_config: ""             # the DAQ config file; "" = this package's config/daq.yaml

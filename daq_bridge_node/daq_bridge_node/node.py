@@ -8,31 +8,57 @@ refused, limits clamped, watchdog), and publishes /rig/motor_torque (the convert
 torque estimate where one is wired, else the value written). /diagnostics carries
 its state.
 
+A managed (lifecycle) node, as ROS hardware drivers and ros2_control's hardware
+components are. At start its parameters and DAQ config are validated (a bad one:
+exit 2) and the DAQ stays closed (unconfigured);
+
+  configure    opens the DAQ and writes the safe torque                 -> inactive
+  activate     the run starts: samples read and published, commands written
+               (the first sample once its readers and the command's writer are
+               matched)                                                  -> active
+  deactivate   the safe torque written, no command written any more      -> inactive
+  cleanup      the safe torque written, the DAQ closed                   -> unconfigured
+  shutdown     the same, from any of those                               -> finalized
+  an error     (a DAQ error in a transition; a DAQ fault while active: the
+               deactivate it triggers fails) error processing writes the safe
+               torque and closes the DAQ -> unconfigured (finalized if even that fails)
+
+One run per process, as the graph's other plant: activate starts it, once; it ends
+with its last sample (the node then shuts itself down, exit 0), with deactivate, or
+with a DAQ fault (exit 1, after error processing). ``autostart`` (default false: a
+managed node comes up unconfigured, and hardware stays closed until asked)
+configures and activates at start; else `ros2 lifecycle set /daq_bridge_node
+configure`, then `activate` (run_rig.sh --plant daq does that). Transitions run in
+the service thread (rig_ros.inbox), samples on the main thread; one lock keeps their
+DAQ calls apart.
+
 lockstep (model backend only): like rig_sim_node it owns time, publishes /clock and
 waits for each sample's command. realtime: the hardware's sample clock paces the
 loop; a command is written when it arrives, and the motor torque stamped t_k is
 published once the interval [t_k, t_k + h] is over.
 
-`daq_bridge_node --dry-run [--daq-config FILE] [--params FILE]` opens the channels,
-prints one scaled sample and writes nothing (no ROS needed).
+`daq_bridge_node --dry-run [--daq-config FILE] [--params FILE]` opens the channels
+as configure does, prints one scaled sample and writes nothing (no ROS needed).
 """
 
+import functools
 import json
 import sys
+import threading
 import time
+import traceback
 
 from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from rig_core.boundary import user_boundary
 from rig_core.params import ParameterError
 from rig_ros import contract, parameters
-from rig_ros.diagnostics import Diagnostics
+from rig_ros.diagnostics import Diagnostics, Rejections
 from rig_ros.inbox import Inbox
 from rig_ros.node_main import main as node_main
-from rig_ros.diagnostics import Rejections
 from rig_ros.node_main import (ReaderWatch, expected_writers, settle, wait_for_all_readers,
                                 wait_for_writers)
 
@@ -42,9 +68,36 @@ from .dry_run import dry_run
 from .guard import CommandGuard
 
 PACKAGE = "daq_bridge_node"
+SUCCESS = TransitionCallbackReturn.SUCCESS
+FAILURE = TransitionCallbackReturn.FAILURE
+ERROR = TransitionCallbackReturn.ERROR
+# Wall seconds between the main thread's looks for a transition while it has no run
+# to do (it takes the messages meanwhile).
+IDLE_WAIT_S = 0.05
+# run_rig.sh waits for this line in the log before it configures the node.
+WAITING_FOR_CONFIGURE = "unconfigured: waiting for configure"
 
 
-class DaqBridgeNode(Node):
+def transition(callback):
+    """A transition callback whose exception goes to error processing said (rclpy
+    makes it ERROR silently): a DAQ error by its message, anything else with its
+    traceback."""
+    @functools.wraps(callback)
+    def wrapped(self, state):
+        try:
+            return callback(self, state)
+        except DaqError as exc:
+            self.get_logger().error(f"{callback.__name__}: {exc}: to error processing")
+        except Exception:  # noqa: BLE001 - a bug, but the safe torque still comes
+            self.get_logger().error(f"{callback.__name__} raised (to error processing):\n"
+                                    f"{traceback.format_exc()}")
+        finally:
+            self.changed.set()
+        return ERROR
+    return wrapped
+
+
+class DaqBridgeNode(LifecycleNode):
     def __init__(self):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE)
@@ -53,10 +106,21 @@ class DaqBridgeNode(Node):
         if self.lockstep and self.daq.backend != "model":
             raise ParameterError(f"time_mode = lockstep: the {self.daq.backend} backend is real "
                                  "hardware, which cannot wait for the controller; use realtime")
-        self.backend = make_backend(self.daq, self.params, realtime=not self.lockstep)
         self.guard = CommandGuard(self.daq.safety)
+        self.safe_torque_nm = self.daq.safety.safe_torque_nm
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
+        # Shared by the transitions (service thread) and the run (main thread); set
+        # before the Inbox starts serving the lifecycle services.
+        self.daq_lock = threading.Lock()  # one DAQ call at a time
+        self.changed = threading.Event()  # a transition ran
+        self.backend = None               # made and connected by configure (a failed
+                                          # connect releases what it had opened)
+        self.connected = False
+        self.writing = False              # active: samples read, commands written
+        self.activated = False            # the run was started (once per process)
+        self.run_started = False
+        self.fault = None                 # the DAQ error that ended the run
         qos = contract.rig_qos()
         self.inbox = Inbox(self, expected_writers(self.settings["expected_writers"]))
         self.rejections = Rejections(self)
@@ -67,13 +131,113 @@ class DaqBridgeNode(Node):
         self.clock_pub = self.inbox.publisher(Clock, contract.CLOCK, qos) if self.lockstep else None
         self.diagnostics = Diagnostics(self, self.inbox, self.status,
                                        self.settings["diagnostics_period_s"],
-                                       hardware_id=self.backend.name)
+                                       hardware_id=self.daq.backend)
         self.command_sub = self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND,
                                                 self.on_command, qos)
         self.commands = {}           # lockstep: stamp (ns) -> command (N m)
         self.newest_command = -1     # realtime: newest stamp written (ns)
         self.sample_stamp = 0        # stamp of the sample in progress (ns)
-        self.samples = self.late_commands = 0
+        self.samples = self.late_commands = self.inactive_commands = 0
+
+    # -- lifecycle (service thread) --------------------------------------------------
+    @transition
+    def on_configure(self, state):
+        backend = make_backend(self.daq, self.params, realtime=not self.lockstep)
+        self.get_logger().info(f"configuring: backend {backend.describe()}; config "
+                               f"{self.daq.source}")
+        with self.daq_lock:
+            backend.connect()  # the safe torque; the sample clock waits for the run
+            self.backend, self.connected = backend, True
+        self.get_logger().info(f"inactive: the DAQ is open, the safe torque "
+                               f"{self.safe_torque_nm} N m written")
+        return SUCCESS
+
+    @transition
+    def on_activate(self, state):
+        if self.activated:
+            self.get_logger().error("activate refused: this bridge's run is over (one run per "
+                                    "process; start a new daq_bridge_node for another)")
+            return FAILURE
+        self.activated = self.writing = True
+        self.get_logger().info("active: the run starts once its readers and the command's "
+                               "writer are matched")
+        return SUCCESS
+
+    @transition
+    def on_deactivate(self, state):
+        if self.fault is not None:  # the run's DAQ fault: error processing takes over
+            self.get_logger().error(f"deactivating on the DAQ fault ({self.fault}): to error "
+                                    "processing")
+            return ERROR
+        with self.daq_lock:
+            self.writing = False
+            self.backend.write(self.safe_torque_nm)
+        self.get_logger().info(f"inactive: the safe torque {self.safe_torque_nm} N m written, "
+                               "commands are not written; the run is over")
+        return SUCCESS
+
+    @transition
+    def on_cleanup(self, state):
+        self.close_daq()
+        self.get_logger().info("unconfigured: the safe torque written, the DAQ closed")
+        return SUCCESS
+
+    @transition
+    def on_shutdown(self, state):
+        closed = self.close_daq()
+        self.get_logger().info(f"shut down from {state.label}: " + (
+            "the safe torque written, the DAQ closed" if closed else "the DAQ was closed"))
+        return SUCCESS
+
+    @transition
+    def on_error(self, state):
+        try:
+            closed = self.close_daq()
+        except DaqError as exc:  # (the backend has released the DAQ all the same)
+            self.get_logger().error(f"error processing: writing the safe torque failed ({exc}): "
+                                    "finalized")
+            return FAILURE
+        self.get_logger().info("error processing: " + (
+            f"the safe torque {self.safe_torque_nm} N m written, the DAQ closed" if closed
+            else "the DAQ was not open, nothing to write") + ": unconfigured")
+        return SUCCESS
+
+    def close_daq(self):
+        """Stop writing, then the safe torque and the DAQ closed (the backend's close);
+        False if it was not open."""
+        with self.daq_lock:
+            self.writing = False
+            if not self.connected:
+                return False
+            self.connected = False
+            self.backend.close(write_safe=True)
+            return True
+
+    def lifecycle_state(self):
+        """The current state's label (rclpy has no public getter in Jazzy)."""
+        return self._state_machine.current_state[1]
+
+    def shut_down(self):
+        """(service thread) The shutdown transition, unless finalized already."""
+        if self.lifecycle_state() != "finalized":
+            self.trigger_shutdown()
+
+    def deactivate_on_fault(self):
+        """(service thread) A fault while active: deactivate, which fails, so that error
+        processing writes the safe torque."""
+        if self.lifecycle_state() == "active":
+            self.trigger_deactivate()
+
+    # -- the DAQ (main thread) --------------------------------------------------------
+    def read_daq(self):
+        """The next sample, or None once the node is no longer active."""
+        with self.daq_lock:
+            return self.backend.read() if self.writing else None
+
+    def write_daq(self, torque_nm):
+        with self.daq_lock:
+            if self.writing:  # (a transition may have just ended that)
+                self.backend.write(torque_nm)
 
     # -- commands ------------------------------------------------------------------
     def on_command(self, msg):
@@ -96,9 +260,14 @@ class DaqBridgeNode(Node):
 
     def write(self, command_nm):
         """The command through the guard to the converter (a refused one writes nothing:
-        the converter holds its input)."""
-        torque_nm, problem = self.guard.admit(command_nm)
+        the converter holds its input; so too while the node is not active)."""
         logger = self.get_logger()
+        if not self.writing:
+            self.inactive_commands += 1
+            logger.warning(f"a torque command while {self.lifecycle_state()}: not written (the "
+                           "safe torque holds)", throttle_duration_sec=5.0)
+            return
+        torque_nm, problem = self.guard.admit(command_nm)
         if torque_nm is None:
             logger.error(f"{problem}; the converter holds its input",
                          throttle_duration_sec=1.0)
@@ -108,15 +277,14 @@ class DaqBridgeNode(Node):
         if self.guard.released_now:
             logger.info("torque commands are back: watchdog released")
             self.diagnostics.publish()
-        self.backend.write(torque_nm)
+        self.write_daq(torque_nm)
 
     def end_of_sample(self):
         if self.guard.end_of_sample():
-            safe = self.daq.safety.safe_torque_nm
-            self.backend.write(safe)
+            self.write_daq(self.safe_torque_nm)
             self.get_logger().error(
                 f"no torque command for {self.guard.silent_samples} samples: watchdog wrote the "
-                f"safe torque {safe} N m (trip {self.guard.trips})")
+                f"safe torque {self.safe_torque_nm} N m (trip {self.guard.trips})")
             self.diagnostics.publish()
 
     # -- samples -------------------------------------------------------------------
@@ -135,47 +303,102 @@ class DaqBridgeNode(Node):
         self.motor_pub.publish(contract.wrench_msg(stamp_ns, self.backend.applied_torque_nm()))
 
     def status(self):
-        """/diagnostics: error while the watchdog holds the safe torque, warning once
-        commands were clamped or refused or samples were late."""
+        """/diagnostics: error after a DAQ fault and while the watchdog holds the safe
+        torque, warning once commands were clamped or refused or samples were late."""
         state = self.state()
-        if state["watchdog_tripped"]:
+        if self.fault is not None:
+            return "error", f"DAQ fault: {self.fault}; safe torque written, DAQ closed", state
+        if self.writing and state["watchdog_tripped"]:
             return "error", "watchdog: no torque command, safe torque written", state
         if state["refused_commands"] or state["clamped_commands"] or state["late_hardware_samples"]:
             return "warn", "commands refused or clamped, or samples late (see values)", state
+        if not self.writing:
+            return "ok", f"{state['lifecycle_state']}: no command is written", state
         return "ok", "running", state
 
     def state(self):
-        return {"backend": self.backend.name, "time_mode": self.settings["time_mode"],
+        backend = self.backend
+        return {"backend": self.daq.backend, "time_mode": self.settings["time_mode"],
+                "lifecycle_state": self.lifecycle_state(),
                 "samples": self.samples, "watchdog_tripped": self.guard.tripped,
                 "watchdog_trips": self.guard.trips, "clamped_commands": self.guard.clamped,
                 "refused_commands": self.guard.refused, "late_commands": self.late_commands,
-                "late_hardware_samples": getattr(self.backend, "late_samples", 0),
-                "motor_torque_nm": self.backend.applied_torque_nm()}
+                "commands_while_inactive": self.inactive_commands,
+                "late_hardware_samples": getattr(backend, "late_samples", 0),
+                "motor_torque_nm": backend.applied_torque_nm() if backend is not None else None}
 
-    # -- runs ----------------------------------------------------------------------
+    # -- the node's life (main thread) --------------------------------------------------
     def run(self):
+        """Wait for transitions (autostart's, or those asked for with `ros2 lifecycle
+        set`), do the run once active; end finalized, whatever ended it."""
+        code = 0
+        try:
+            code = self.start_up()
+            while code == 0 and self.inbox.ok() and self.lifecycle_state() != "finalized":
+                if self.writing and not self.run_started:
+                    code = self.run_samples()
+                    continue
+                self.inbox.spin_once(IDLE_WAIT_S)  # (a command now is counted, not written)
+                if self.changed.is_set():
+                    self.changed.clear()
+                    self.diagnostics.publish()  # the new state, at once
+                else:
+                    self.diagnostics.tick()
+        finally:
+            # the run's end, a stop signal, a fault: the safe torque, the DAQ closed
+            self.inbox.call(self.shut_down)
+            self.get_logger().info("run done: " + json.dumps(self.state()))
+        return code
+
+    def start_up(self):
+        name = self.get_fully_qualified_name()
+        if not self.settings["autostart"]:
+            self.get_logger().info(f"{WAITING_FOR_CONFIGURE} (`ros2 lifecycle set {name} "
+                                   "configure`, then `activate`; or start it with "
+                                   "-p autostart:=true)")
+            return 0
+        for trigger, verb in ((self.trigger_configure, "configure"),
+                              (self.trigger_activate, "activate")):
+            if not self.inbox.ok():  # (stopped meanwhile)
+                return 0
+            result = self.inbox.call(trigger)
+            if result != SUCCESS:
+                self.get_logger().error(f"autostart: {verb} failed ({result.to_label()}, "
+                                        "see above); stopping")
+                return 1
+        return 0
+
+    def run_samples(self):
+        """The run, from activate to its last sample (then shutdown), a deactivate or a
+        stop: 0; a DAQ fault: 1, after error processing."""
+        self.run_started = True
+        try:
+            completed = self.sample_run()
+        except DaqError as exc:
+            self.fault = exc
+            self.get_logger().error(f"DAQ fault while active: {exc}; the run stops")
+            self.inbox.call(self.deactivate_on_fault)
+            return 1
+        if completed:
+            self.inbox.call(self.shut_down)
+        return 0
+
+    def sample_run(self):
+        """True if every sample of the run was done."""
         publishers = [p for p in (self.encoders_pub, self.bit_load_pub, self.motor_pub,
                                   self.clock_pub) if p is not None]
-        if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"], "daq")
-                and wait_for_writers(self, self.command_sub, 1)):
-            return 0
-        self.get_logger().info(f"backend {self.backend.describe()}; config {self.daq.source}")
-        try:
-            self.backend.open()
-            if self.lockstep:
-                return self.run_lockstep()
+        ok = lambda: self.writing and self.inbox.ok()  # noqa: E731
+        if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"], "daq",
+                                     ok=ok)
+                and wait_for_writers(self, self.command_sub, 1, ok=ok)):
+            return False
+        if not self.lockstep:
             settle(self, self.settings["observer_settle_s"])
-            return self.run_realtime()
-        except DaqError as exc:
-            self.get_logger().error(f"{exc}; stopping")
-            return 1
-        finally:
-            try:
-                self.backend.close(write_safe=True)  # the safe torque, then the tasks close
-            except DaqError as exc:
-                self.get_logger().error(f"writing the safe torque at shutdown: {exc}")
-            self.diagnostics.publish()
-            self.get_logger().info("run done: " + json.dumps(self.state()))
+        with self.daq_lock:
+            if not self.writing:
+                return False
+            self.backend.start()  # the sample clock
+        return self.run_lockstep() if self.lockstep else self.run_realtime()
 
     def run_lockstep(self):
         n = self.params.n_samples
@@ -183,7 +406,9 @@ class DaqBridgeNode(Node):
         new_readers = ReaderWatch(self.encoders_pub)
         for k in range(n):
             self.sample_stamp = stamp = k * self.h_ns
-            sample = self.backend.read()
+            sample = self.read_daq()
+            if sample is None:
+                return False  # deactivated or shut down
             self.publish_sample(stamp, sample)
 
             def ready(stamp=stamp, sample=sample):
@@ -191,40 +416,48 @@ class DaqBridgeNode(Node):
                     self.get_logger().warning(f"a new reader of {contract.ENCODERS}: publishing "
                                               f"the sample at {stamp / 1e9:.6f} s again")
                     self.publish_sample(stamp, sample)
-                return stamp in self.commands
+                return stamp in self.commands or not self.writing
 
             def say(k=k, stamp=stamp):
                 self.get_logger().warning(
                     f"waiting for {contract.TORQUE_COMMAND} stamped {stamp / 1e9:.6f} s (sample "
                     f"{k}) for over {self.settings['patience_s']} s: is smc_controller_node "
                     "running?")
-            if not self.inbox.spin_until(ready, patience_s=self.settings["patience_s"],
-                                         on_impatience=say):
-                return 0
+            if not (self.inbox.spin_until(ready, patience_s=self.settings["patience_s"],
+                                          on_impatience=say) and self.writing):
+                return False
             self.write(self.commands.pop(stamp))
             self.publish_motor_torque(stamp)
             self.diagnostics.tick()
         self.get_logger().info(f"lockstep run done: {n} samples")
-        return 0
+        return True
 
     def run_realtime(self):
         n = self.params.n_samples
         self.get_logger().info(f"realtime run: {n} samples at h = {self.h_s} s")
         self.start_ns = start_ns = self.get_clock().now().nanoseconds
         start_s = time.monotonic()
+        completed = False
         for k in range(n):
             if k:  # the interval of the previous sample is over: its torque is known
                 self.publish_motor_torque(self.sample_stamp)
-            sample = self.backend.read()  # blocks until the sample clock's k-th tick
+            sample = self.read_daq()  # blocks until the sample clock's k-th tick
+            if sample is None:
+                break  # deactivated or shut down
             self.sample_stamp = start_ns + k * self.h_ns
             self.publish_sample(self.sample_stamp, sample)
             deadline = start_s + (k + 1) * self.h_s
-            if not self.inbox.spin_until(lambda: time.monotonic() >= deadline, deadline=deadline):
+            if not (self.inbox.spin_until(lambda: time.monotonic() >= deadline
+                                          or not self.writing, deadline=deadline)
+                    and self.writing):
                 break
             self.end_of_sample()
             self.diagnostics.tick()
-        self.publish_motor_torque(self.sample_stamp)
-        return 0
+        else:
+            completed = True
+        if self.samples:
+            self.publish_motor_torque(self.sample_stamp)
+        return completed
 
     def report(self):
         """What run_rig.sh's check reads (with the inbox's counts), and its counters."""

@@ -1,5 +1,7 @@
 """daq_bridge_node as a process on the fake nidaqmx, realtime: the watchdog, refused
-and clamped commands, /diagnostics, and the safe torque written at shutdown."""
+and clamped commands, /diagnostics, and the safe torque written at shutdown; its
+lifecycle (the transitions in order, the torque written at each, a DAQ fault while
+active) through the standard lifecycle_msgs services and `ros2 lifecycle`."""
 
 import math
 import os
@@ -12,12 +14,18 @@ import rclpy
 from daq_helpers import FAKE_DIR, read_log, write_config, writes
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
+from lifecycle_msgs.msg import Transition, TransitionEvent
+from lifecycle_msgs.srv import ChangeState, GetState
 from sensor_msgs.msg import JointState
 
 from rig_ros import contract
 
 WATCHDOG_SAMPLES = 10
 H_S = 0.01
+BRIDGE = "/daq_bridge_node"
+# (the watchdog kept out of the lifecycle tests: each write there is a transition's
+# or a command's)
+NO_WATCHDOG = {"safety__watchdog_samples": 1_000_000}
 
 
 class Controller:
@@ -72,14 +80,15 @@ def wait_for(predicate, controller, timeout_s=30.0):
     return False
 
 
-def start_bridge(tmp_path, env, *ros_args, config_changes=None):
+def start_bridge(tmp_path, env, *ros_args, config_changes=None, autostart=True):
     log_path = tmp_path / "nidaqmx_calls.jsonl"
     config = write_config(tmp_path / "daq.yaml", **(config_changes or {}))
     env = dict(env, PYTHONPATH=f"{FAKE_DIR}{os.pathsep}{env.get('PYTHONPATH', '')}",
                FAKE_NIDAQMX_LOG=str(log_path))
     process = subprocess.Popen(
         ["ros2", "run", "daq_bridge_node", "daq_bridge_node", "--ros-args",
-         "-p", f"daq_config:={config}", "-p", "expected_readers:=/rig/encoders=0", *ros_args],
+         "-p", f"daq_config:={config}", "-p", "expected_readers:=/rig/encoders=0",
+         "-p", f"autostart:={'true' if autostart else 'false'}", *ros_args],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     return process, log_path
 
@@ -145,7 +154,7 @@ def test_a_missing_driver_stops_the_node_with_the_reason(tmp_path, ros_env):
     env = dict(ros_env, FAKE_NIDAQMX_NO_DRIVER="1")
     process, _ = start_bridge(tmp_path, env, "-p", "time_mode:=realtime")
     controller = Controller(int(ros_env["ROS_DOMAIN_ID"]))
-    try:  # (the bridge opens the DAQ once a controller is there)
+    try:  # (autostart: configure opens the DAQ at once)
         output = ""
         assert wait_for(lambda: process.poll() is not None, controller, 60)
         output = process.communicate(timeout=10)[0]
@@ -155,3 +164,150 @@ def test_a_missing_driver_stops_the_node_with_the_reason(tmp_path, ros_env):
         controller.close()
     assert process.returncode == 1, output
     assert "the NI-DAQmx driver is not installed here" in output
+
+
+class Lifecycle:
+    """A client of the bridge's lifecycle services (lifecycle_msgs, as ros2lifecycle
+    calls them) on the controller's node, and the transitions it publishes."""
+
+    def __init__(self, controller):
+        node, self.controller = controller.node, controller
+        self.change = node.create_client(ChangeState, f"{BRIDGE}/change_state")
+        self.get_state = node.create_client(GetState, f"{BRIDGE}/get_state")
+        self.events = []
+        self.events_sub = node.create_subscription(
+            TransitionEvent, f"{BRIDGE}/transition_event",
+            lambda m: self.events.append((m.start_state.label, m.goal_state.label)), 10)
+
+    def ready(self):
+        return (self.change.service_is_ready() and self.get_state.service_is_ready()
+                and self.events_sub.get_publisher_count() >= 1)
+
+    def call(self, client, request):
+        future = client.call_async(request)
+        assert wait_for(future.done, self.controller)
+        return future.result()
+
+    def set(self, transition_id):
+        return self.call(self.change, ChangeState.Request(
+            transition=Transition(id=transition_id))).success
+
+    def get(self):
+        return self.call(self.get_state, GetState.Request()).current_state.label
+
+
+def ros2(*args, env):
+    return subprocess.run(["ros2", *args], env=env, capture_output=True, text=True, timeout=60)
+
+
+def test_lifecycle_transitions_in_order_and_the_torque_written_at_each(tmp_path, ros_env):
+    process, log_path = start_bridge(tmp_path, ros_env, "-p", "time_mode:=realtime",
+                                     "-p", "run.duration_s:=120.0", autostart=False,
+                                     config_changes=NO_WATCHDOG)
+    controller = Controller(int(ros_env["ROS_DOMAIN_ID"]))
+    lifecycle = Lifecycle(controller)
+    try:
+        assert wait_for(lifecycle.ready, controller)
+        # unconfigured: the DAQ not even opened
+        assert lifecycle.get() == "unconfigured" and read_log(log_path) == []
+        # the fallback's ros2lifecycle verbs against it
+        nodes = ros2("lifecycle", "nodes", env=ros_env)
+        assert nodes.returncode == 0 and BRIDGE in nodes.stdout.split(), nodes
+        got = ros2("lifecycle", "get", "daq_bridge_node", env=ros_env)
+        assert (got.returncode, got.stdout) == (0, "unconfigured [1]\n"), got
+        done = ros2("lifecycle", "set", "daq_bridge_node", "configure", env=ros_env)
+        assert (done.returncode, done.stdout) == (0, "Transitioning successful\n"), done
+        # configure: the safe torque written, the sample clock not started
+        calls = read_log(log_path)
+        assert writes(calls) == [0.0] and not [c for c in calls if c["verb"] == "start"]
+        assert lifecycle.get() == "inactive"
+        # activate: samples, and the commands written (75 N m of 150: 5 V)
+        assert lifecycle.set(Transition.TRANSITION_ACTIVATE)
+        assert wait_for(lambda: controller.sample_stamp is not None, controller)
+        controller.command(75.0, 0.3)
+        commanded = writes(read_log(log_path))
+        assert commanded[0] == 0.0 and len(commanded) > 1 and set(commanded[1:]) == {5.0}
+        # deactivate: the safe torque; then a fresh command is taken but not written
+        assert lifecycle.set(Transition.TRANSITION_DEACTIVATE)
+        assert writes(read_log(log_path)) == commanded + [0.0]
+        controller.spin(2 * H_S)  # (a command for the next instant, not ahead of now)
+        later = controller.sample_stamp + contract.sample_period_ns(H_S)
+        controller.pub.publish(contract.wrench_msg(later, 75.0))
+        assert wait_for(lambda: any(kv.key == "commands_while_inactive" and kv.value == "1"
+                                    for s in controller.diagnostics for kv in s.values),
+                        controller, 10.0)
+        assert writes(read_log(log_path)) == commanded + [0.0]
+        # a second run is refused: ros2lifecycle's words, and its exit code 0
+        again = ros2("lifecycle", "set", BRIDGE, "activate", env=ros_env)
+        assert (again.returncode, again.stdout, again.stderr) == (
+            0, "", "Transitioning failed\n"), again
+        assert lifecycle.get() == "inactive"
+        # cleanup: the safe torque, then every task closed
+        assert lifecycle.set(Transition.TRANSITION_CLEANUP)
+        calls = read_log(log_path)
+        assert writes(calls) == commanded + [0.0, 0.0]
+        last_write = max(i for i, c in enumerate(calls) if c["verb"] == "write")
+        assert [c["verb"] for c in calls[last_write + 1:]] == ["close"] * 4
+        assert lifecycle.set(Transition.TRANSITION_UNCONFIGURED_SHUTDOWN)
+        output = process.communicate(timeout=30)[0]
+        assert wait_for(lambda: len(lifecycle.events) >= 12, controller, 10.0)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        controller.close()
+    assert process.returncode == 0, output
+    assert len(read_log(log_path)) == len(calls)  # (nothing after cleanup)
+    assert lifecycle.events == [
+        ("unconfigured", "configuring"), ("configuring", "inactive"),
+        ("inactive", "activating"), ("activating", "active"),
+        ("active", "deactivating"), ("deactivating", "inactive"),
+        ("inactive", "activating"), ("activating", "inactive"),  # (refused)
+        ("inactive", "cleaningup"), ("cleaningup", "unconfigured"),
+        ("unconfigured", "shuttingdown"), ("shuttingdown", "finalized")]
+    assert "activate refused: this bridge's run is over" in output
+    gone = ros2("lifecycle", "set", BRIDGE, "configure", "--spin-time", "1", env=ros_env)
+    assert (gone.returncode, gone.stderr) == (1, "Node not found\n"), gone
+
+
+@pytest.mark.parametrize("failing_writes, after_error", [
+    ("3", [("errorprocessing", "unconfigured"), ("unconfigured", "shuttingdown"),
+           ("shuttingdown", "finalized")]),
+    ("3,4", [("errorprocessing", "finalized")]),  # the safe torque could not be written
+])
+def test_a_daq_fault_while_active_goes_to_error_processing(tmp_path, ros_env, failing_writes,
+                                                           after_error):
+    env = dict(ros_env, FAKE_NIDAQMX_WRITE_FAILS=failing_writes)
+    process, log_path = start_bridge(tmp_path, env, "-p", "time_mode:=realtime",
+                                     "-p", "run.duration_s:=120.0", autostart=False,
+                                     config_changes=NO_WATCHDOG)
+    controller = Controller(int(ros_env["ROS_DOMAIN_ID"]))
+    lifecycle = Lifecycle(controller)
+    try:
+        assert wait_for(lifecycle.ready, controller)
+        assert lifecycle.set(Transition.TRANSITION_CONFIGURE)   # write 1: the safe torque
+        assert lifecycle.set(Transition.TRANSITION_ACTIVATE)
+        assert wait_for(lambda: controller.sample_stamp is not None, controller)
+        # write 2: 5 V; write 3 raises: the fault
+        assert wait_for(lambda: (controller.command(75.0, 0.05), process.poll() is not None)[1],
+                        controller)
+        output = process.communicate(timeout=30)[0]
+        assert wait_for(lambda: len(lifecycle.events) >= 6 + len(after_error), controller, 10.0)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        controller.close()
+    assert process.returncode == 1, output
+    assert lifecycle.events == [
+        ("unconfigured", "configuring"), ("configuring", "inactive"),
+        ("inactive", "activating"), ("activating", "active"),
+        ("active", "deactivating"), ("deactivating", "errorprocessing"), *after_error]
+    calls = read_log(log_path)
+    verbs = [c["verb"] for c in calls if c["verb"] in ("write", "write_failed", "close")]
+    if failing_writes == "3":  # error processing wrote the safe torque, then closed
+        assert verbs == ["write", "write", "write_failed", "write"] + ["close"] * 4
+        assert writes(calls) == [0.0, 5.0, 0.0]
+        assert "error processing: the safe torque 0.0 N m written, the DAQ closed" in output
+    else:  # it tried, and the DAQ was released all the same
+        assert verbs == ["write", "write", "write_failed", "write_failed"] + ["close"] * 4
+        assert "error processing: writing the safe torque failed" in output
+    assert "DAQ fault while active: NI-DAQmx: writing 75.0 N m to Dev1/ao0" in output

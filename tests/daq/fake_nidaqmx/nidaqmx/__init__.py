@@ -9,6 +9,8 @@ come from ``hardware`` (set by a test) or from FAKE_NIDAQMX_HARDWARE, a JSON fil
 the next value, the last repeating. A task with a sample clock paces its reads at the
 clock's rate, like hardware. FAKE_NIDAQMX_NO_DRIVER=1 makes Task() raise
 DaqNotFoundError as the real package does without the NI-DAQmx driver.
+FAKE_NIDAQMX_WRITE_FAILS=3,5 makes the 3rd and 5th write of the process raise
+DaqWriteError (a fault on the converter's output), recorded as verb "write_failed".
 """
 
 import json
@@ -19,6 +21,7 @@ from . import constants, errors  # noqa: F401
 
 calls = []
 hardware = None
+writes = 0  # write() calls of this process, failed ones included
 
 
 def _record(task, verb, **details):
@@ -139,6 +142,12 @@ class Task:
         return values[0] if len(values) == 1 else values
 
     def write(self, data, auto_start=True, timeout=10.0):
+        global writes
+        writes += 1
+        failing = os.environ.get("FAKE_NIDAQMX_WRITE_FAILS", "")
+        if str(writes) in failing.split(","):
+            _record(self.name, "write_failed", data=data)
+            raise errors.DaqWriteError(f"write {writes} failed (FAKE_NIDAQMX_WRITE_FAILS)")
         _record(self.name, "write", data=data)
         return 1
 

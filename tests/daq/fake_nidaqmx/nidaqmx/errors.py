@@ -15,5 +15,9 @@ class DaqReadError(DaqError):
     pass
 
 
+class DaqWriteError(DaqError):
+    pass
+
+
 class DaqNotFoundError(Error):
     pass
