@@ -31,11 +31,15 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
                     and parameters
   --plant sim|daq   sim (default): rig_sim_node and actuator_node; daq: daq_bridge_node
                     in their place (the real rig through NI-DAQmx, or the core's model as
-                    mock hardware, as its DAQ config says); nothing else changes
+                    mock hardware, as its DAQ config says); nothing else changes. The
+                    bridge is a managed node: `ros2 lifecycle set` configures it (the DAQ
+                    opens, the safe torque is written), then activates it (logged in
+                    RUN/lifecycle.log)
   --daq-config FILE the DAQ bridge's hardware configuration (default: daq_bridge_node's
                     config/daq.yaml)
   --dry-run         with --plant daq: open the DAQ channels, print one scaled sample,
-                    write nothing, and exit (no node is started)
+                    write nothing, and exit (no node is started; what configure opens,
+                    never activated)
   --respawn         restart the controller or actuator_node when it dies (as launch's
                     respawn does); lockstep pauses meanwhile and resumes
   --wrap NODE=CMD   start NODE under CMD, e.g. --wrap "smc_controller_node=ip netns exec
@@ -196,6 +200,9 @@ case "$plant" in
   daq) plant_node=daq_bridge_node ;;
   *) die "--plant must be sim or daq, not '$plant'" ;;
 esac
+# The bridge's fully-qualified ROS node name, for `ros2 lifecycle` (a namespace goes in
+# front of it).
+bridge_node=/daq_bridge_node
 if [ "$plant" = sim ] && { [ -n "$daq_config" ] || [ $dry_run = 1 ]; }; then
   die "--daq-config and --dry-run go with --plant daq"
 fi
@@ -416,7 +423,8 @@ if [ "$plant" = sim ]; then
     -p "expected_writers:=$writers" -p "$(report rig_sim_node)" "${lead_args[@]}"
 else
   start daq_bridge_node daq_bridge_node daq_bridge_node -p "expected_readers:=$readers" \
-    -p "expected_writers:=$writers" -p "$(report daq_bridge_node)" "${daq_args[@]}"
+    -p "expected_writers:=$writers" -p "$(report daq_bridge_node)" -p autostart:=false \
+    "${daq_args[@]}"
 fi
 echo "run_rig.sh: $scenario, $mode, plant $plant, ROS_DOMAIN_ID=$ROS_DOMAIN_ID; logs in $run_dir" >&2
 
@@ -426,6 +434,44 @@ echo "run_rig.sh: $scenario, $mode, plant $plant, ROS_DOMAIN_ID=$ROS_DOMAIN_ID; 
 failed=()
 respawned=()
 started_s=$SECONDS
+# The bridge is a managed (lifecycle) node: this script configures it (the DAQ opens,
+# the safe torque is written), then activates it (its run starts once its readers and
+# the controller's writer are matched), with `ros2 lifecycle set`: the ROS 2
+# installation's, or the fallback's. The CLI says "Transitioning failed" with exit 0:
+# its words decide.
+lifecycle_set() {  # lifecycle_set TRANSITION: true once the bridge took it
+  local out attempt
+  for attempt in $(seq "$LIFECYCLE_ATTEMPTS"); do
+    alive daq_bridge_node && [ $interrupted = 0 ] || return 1
+    out=$(timeout -s INT "$LIFECYCLE_TIMEOUT_S" ros2 lifecycle set "$bridge_node" "$1" 2>&1)
+    echo "ros2 lifecycle set $bridge_node $1: ${out:-no answer}" >>"$run_dir/lifecycle.log"
+    case "$out" in
+      *"Transitioning successful"*) return 0 ;;
+      *"Node not found"*) sleep "$LIFECYCLE_RETRY_S" ;;  # (not discovered yet)
+      *) break ;;
+    esac
+  done
+  echo "run_rig.sh: ros2 lifecycle set $bridge_node $1: ${out:-no answer}" >&2
+  return 1
+}
+if [ "$plant" = daq ]; then
+  LIFECYCLE_TIMEOUT_S=60 LIFECYCLE_ATTEMPTS=10 LIFECYCLE_RETRY_S=0.5
+  # its lifecycle services are up when it says that it waits (a line of its log)
+  for attempt in $(seq $((LIFECYCLE_TIMEOUT_S * 10))); do
+    grep -qF "unconfigured: waiting for configure" "$run_dir/daq_bridge_node.log" 2>/dev/null &&
+      break
+    alive daq_bridge_node && [ $interrupted = 0 ] || break
+    sleep 0.1
+  done
+  if alive daq_bridge_node && [ $interrupted = 0 ]; then
+    for transition in configure activate; do
+      lifecycle_set "$transition" && continue
+      [ $interrupted = 0 ] &&
+        failed+=("daq_bridge_node (ros2 lifecycle set $bridge_node $transition: not done)")
+      break
+    done
+  fi
+fi
 while alive "$plant_node"; do
   for name in "${order[@]}"; do
     [ "$name" = "$plant_node" ] && continue
