@@ -438,39 +438,31 @@ started_s=$SECONDS
 # the safe torque is written), then activates it (its run starts once its readers and
 # the controller's writer are matched), with `ros2 lifecycle set`: the ROS 2
 # installation's, or the fallback's. The CLI says "Transitioning failed" with exit 0:
-# its words decide.
+# its words decide. "Node not found" while the node is still starting: asked again.
+LIFECYCLE_TIMEOUT_S=60  # wall s for one transition, the node's start included
+LIFECYCLE_RETRY_S=0.5
 lifecycle_set() {  # lifecycle_set TRANSITION: true once the bridge took it
-  local out attempt
-  for attempt in $(seq "$LIFECYCLE_ATTEMPTS"); do
-    alive daq_bridge_node && [ $interrupted = 0 ] || return 1
+  local out deadline=$((SECONDS + LIFECYCLE_TIMEOUT_S))
+  while alive daq_bridge_node && [ $interrupted = 0 ]; do
     out=$(timeout -s INT "$LIFECYCLE_TIMEOUT_S" ros2 lifecycle set "$bridge_node" "$1" 2>&1)
     echo "ros2 lifecycle set $bridge_node $1: ${out:-no answer}" >>"$run_dir/lifecycle.log"
     case "$out" in
       *"Transitioning successful"*) return 0 ;;
-      *"Node not found"*) sleep "$LIFECYCLE_RETRY_S" ;;  # (not discovered yet)
+      *"Node not found"*) [ $SECONDS -lt $deadline ] || break; sleep "$LIFECYCLE_RETRY_S" ;;
       *) break ;;
     esac
   done
-  echo "run_rig.sh: ros2 lifecycle set $bridge_node $1: ${out:-no answer}" >&2
+  [ $interrupted = 0 ] && alive daq_bridge_node &&
+    echo "run_rig.sh: ros2 lifecycle set $bridge_node $1: ${out:-no answer}" >&2
   return 1
 }
 if [ "$plant" = daq ]; then
-  LIFECYCLE_TIMEOUT_S=60 LIFECYCLE_ATTEMPTS=10 LIFECYCLE_RETRY_S=0.5
-  # its lifecycle services are up when it says that it waits (a line of its log)
-  for attempt in $(seq $((LIFECYCLE_TIMEOUT_S * 10))); do
-    grep -qF "unconfigured: waiting for configure" "$run_dir/daq_bridge_node.log" 2>/dev/null &&
-      break
-    alive daq_bridge_node && [ $interrupted = 0 ] || break
-    sleep 0.1
+  for transition in configure activate; do
+    lifecycle_set "$transition" && continue
+    [ $interrupted = 0 ] && alive daq_bridge_node &&
+      failed+=("daq_bridge_node (ros2 lifecycle set $bridge_node $transition: not done)")
+    break
   done
-  if alive daq_bridge_node && [ $interrupted = 0 ]; then
-    for transition in configure activate; do
-      lifecycle_set "$transition" && continue
-      [ $interrupted = 0 ] &&
-        failed+=("daq_bridge_node (ros2 lifecycle set $bridge_node $transition: not done)")
-      break
-    done
-  fi
 fi
 while alive "$plant_node"; do
   for name in "${order[@]}"; do
