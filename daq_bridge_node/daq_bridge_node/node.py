@@ -74,8 +74,6 @@ ERROR = TransitionCallbackReturn.ERROR
 # Wall seconds between the main thread's looks for a transition while it has no run
 # to do (it takes the messages meanwhile).
 IDLE_WAIT_S = 0.05
-# run_rig.sh waits for this line in the log before it configures the node.
-WAITING_FOR_CONFIGURE = "unconfigured: waiting for configure"
 
 
 def transition(callback):
@@ -353,8 +351,8 @@ class DaqBridgeNode(LifecycleNode):
     def start_up(self):
         name = self.get_fully_qualified_name()
         if not self.settings["autostart"]:
-            self.get_logger().info(f"{WAITING_FOR_CONFIGURE} (`ros2 lifecycle set {name} "
-                                   "configure`, then `activate`; or start it with "
+            self.get_logger().info(f"unconfigured: waiting for `ros2 lifecycle set {name} "
+                                   "configure`, then `activate` (or start it with "
                                    "-p autostart:=true)")
             return 0
         for trigger, verb in ((self.trigger_configure, "configure"),
