@@ -10,7 +10,7 @@ its state.
 
 A managed (lifecycle) node, as ROS hardware drivers and ros2_control's hardware
 components are. At start its parameters and DAQ config are validated (a bad one:
-exit 2) and the DAQ stays closed (unconfigured);
+exit 2) and the DAQ stays closed (unconfigured):
 
   configure    opens the DAQ and writes the safe torque                 -> inactive
   activate     the run starts: samples read and published, commands written
@@ -29,8 +29,8 @@ with a DAQ fault (exit 1, after error processing). ``autostart`` (default false:
 managed node comes up unconfigured, and hardware stays closed until asked)
 configures and activates at start; else `ros2 lifecycle set /daq_bridge_node
 configure`, then `activate` (run_rig.sh --plant daq does that). Transitions run in
-the service thread (rig_ros.inbox), samples on the main thread; one lock keeps their
-DAQ calls apart.
+the service thread (rig_ros.inbox), samples on the main thread; they share the DAQ
+through a DaqSession (session.py).
 
 lockstep (model backend only): like rig_sim_node it owns time, publishes /clock and
 waits for each sample's command. realtime: the hardware's sample clock paces the
@@ -63,9 +63,10 @@ from rig_ros.node_main import (ReaderWatch, expected_writers, settle, wait_for_a
                                 wait_for_writers)
 
 from . import config as daq_config
-from .backends import DaqError, make_backend
+from .backends import DaqError
 from .dry_run import dry_run
 from .guard import CommandGuard
+from .session import DaqSession
 
 PACKAGE = "daq_bridge_node"
 SUCCESS = TransitionCallbackReturn.SUCCESS
@@ -99,23 +100,21 @@ class DaqBridgeNode(LifecycleNode):
     def __init__(self):
         super().__init__(PACKAGE)
         self.params, self.settings = parameters.declare(self, PACKAGE)
-        self.daq = daq_config.load(self.settings["daq_config"] or None)
+        self.daq_config = daq_config.load(self.settings["daq_config"] or None)
+        self.backend_name = self.daq_config.backend
         self.lockstep = self.settings["time_mode"] == "lockstep"
-        if self.lockstep and self.daq.backend != "model":
-            raise ParameterError(f"time_mode = lockstep: the {self.daq.backend} backend is real "
-                                 "hardware, which cannot wait for the controller; use realtime")
-        self.guard = CommandGuard(self.daq.safety)
-        self.safe_torque_nm = self.daq.safety.safe_torque_nm
+        if self.lockstep and self.backend_name != "model":
+            raise ParameterError(f"time_mode = lockstep: the {self.backend_name} backend is "
+                                 "real hardware, which cannot wait for the controller; use "
+                                 "realtime")
+        self.guard = CommandGuard(self.daq_config.safety)
+        self.safe_torque_nm = self.daq_config.safety.safe_torque_nm
         self.h_s = self.params.run.sample_period_s
         self.h_ns = contract.sample_period_ns(self.h_s)
-        # Shared by the transitions (service thread) and the run (main thread); set
+        # Shared by the transitions (service thread) and the run (main thread); made
         # before the Inbox starts serving the lifecycle services.
-        self.daq_lock = threading.Lock()  # one DAQ call at a time
+        self.daq = DaqSession(self.daq_config, self.params, realtime=not self.lockstep)
         self.changed = threading.Event()  # a transition ran
-        self.backend = None               # made and connected by configure (a failed
-                                          # connect releases what it had opened)
-        self.connected = False
-        self.writing = False              # active: samples read, commands written
         self.activated = False            # the run was started (once per process)
         self.run_started = False
         self.fault = None                 # the DAQ error that ended the run
@@ -129,7 +128,7 @@ class DaqBridgeNode(LifecycleNode):
         self.clock_pub = self.inbox.publisher(Clock, contract.CLOCK, qos) if self.lockstep else None
         self.diagnostics = Diagnostics(self, self.inbox, self.status,
                                        self.settings["diagnostics_period_s"],
-                                       hardware_id=self.daq.backend)
+                                       hardware_id=self.backend_name)
         self.command_sub = self.inbox.subscribe(WrenchStamped, contract.TORQUE_COMMAND,
                                                 self.on_command, qos)
         self.commands = {}           # lockstep: stamp (ns) -> command (N m)
@@ -140,12 +139,9 @@ class DaqBridgeNode(LifecycleNode):
     # -- lifecycle (service thread) --------------------------------------------------
     @transition
     def on_configure(self, state):
-        backend = make_backend(self.daq, self.params, realtime=not self.lockstep)
-        self.get_logger().info(f"configuring: backend {backend.describe()}; config "
-                               f"{self.daq.source}")
-        with self.daq_lock:
-            backend.connect()  # the safe torque; the sample clock waits for the run
-            self.backend, self.connected = backend, True
+        self.get_logger().info(f"configuring: backend {self.daq.describe()}; config "
+                               f"{self.daq_config.source}")
+        self.daq.connect()  # the safe torque; the sample clock waits for the run
         self.get_logger().info(f"inactive: the DAQ is open, the safe torque "
                                f"{self.safe_torque_nm} N m written")
         return SUCCESS
@@ -156,7 +152,7 @@ class DaqBridgeNode(LifecycleNode):
             self.get_logger().error("activate refused: this bridge's run is over (one run per "
                                     "process; start a new daq_bridge_node for another)")
             return FAILURE
-        self.activated = self.writing = True
+        self.activated = self.daq.writing = True
         self.get_logger().info("active: the run starts once its readers and the command's "
                                "writer are matched")
         return SUCCESS
@@ -167,22 +163,20 @@ class DaqBridgeNode(LifecycleNode):
             self.get_logger().error(f"deactivating on the DAQ fault ({self.fault}): to error "
                                     "processing")
             return ERROR
-        with self.daq_lock:
-            self.writing = False
-            self.backend.write(self.safe_torque_nm)
+        self.daq.stop_writing()
         self.get_logger().info(f"inactive: the safe torque {self.safe_torque_nm} N m written, "
                                "commands are not written; the run is over")
         return SUCCESS
 
     @transition
     def on_cleanup(self, state):
-        self.close_daq()
+        self.daq.close()
         self.get_logger().info("unconfigured: the safe torque written, the DAQ closed")
         return SUCCESS
 
     @transition
     def on_shutdown(self, state):
-        closed = self.close_daq()
+        closed = self.daq.close()
         self.get_logger().info(f"shut down from {state.label}: " + (
             "the safe torque written, the DAQ closed" if closed else "the DAQ was closed"))
         return SUCCESS
@@ -190,7 +184,7 @@ class DaqBridgeNode(LifecycleNode):
     @transition
     def on_error(self, state):
         try:
-            closed = self.close_daq()
+            closed = self.daq.close()
         except DaqError as exc:  # (the backend has released the DAQ all the same)
             self.get_logger().error(f"error processing: writing the safe torque failed ({exc}): "
                                     "finalized")
@@ -199,17 +193,6 @@ class DaqBridgeNode(LifecycleNode):
             f"the safe torque {self.safe_torque_nm} N m written, the DAQ closed" if closed
             else "the DAQ was not open, nothing to write") + ": unconfigured")
         return SUCCESS
-
-    def close_daq(self):
-        """Stop writing, then the safe torque and the DAQ closed (the backend's close);
-        False if it was not open."""
-        with self.daq_lock:
-            self.writing = False
-            if not self.connected:
-                return False
-            self.connected = False
-            self.backend.close(write_safe=True)
-            return True
 
     def lifecycle_state(self):
         """The current state's label (rclpy has no public getter in Jazzy)."""
@@ -225,17 +208,6 @@ class DaqBridgeNode(LifecycleNode):
         processing writes the safe torque."""
         if self.lifecycle_state() == "active":
             self.trigger_deactivate()
-
-    # -- the DAQ (main thread) --------------------------------------------------------
-    def read_daq(self):
-        """The next sample, or None once the node is no longer active."""
-        with self.daq_lock:
-            return self.backend.read() if self.writing else None
-
-    def write_daq(self, torque_nm):
-        with self.daq_lock:
-            if self.writing:  # (a transition may have just ended that)
-                self.backend.write(torque_nm)
 
     # -- commands ------------------------------------------------------------------
     def on_command(self, msg):
@@ -260,7 +232,7 @@ class DaqBridgeNode(LifecycleNode):
         """The command through the guard to the converter (a refused one writes nothing:
         the converter holds its input; so too while the node is not active)."""
         logger = self.get_logger()
-        if not self.writing:
+        if not self.daq.writing:
             self.inactive_commands += 1
             logger.warning(f"a torque command while {self.lifecycle_state()}: not written (the "
                            "safe torque holds)", throttle_duration_sec=5.0)
@@ -275,11 +247,11 @@ class DaqBridgeNode(LifecycleNode):
         if self.guard.released_now:
             logger.info("torque commands are back: watchdog released")
             self.diagnostics.publish()
-        self.write_daq(torque_nm)
+        self.daq.write(torque_nm)
 
     def end_of_sample(self):
         if self.guard.end_of_sample():
-            self.write_daq(self.safe_torque_nm)
+            self.daq.write(self.safe_torque_nm)
             self.get_logger().error(
                 f"no torque command for {self.guard.silent_samples} samples: watchdog wrote the "
                 f"safe torque {self.safe_torque_nm} N m (trip {self.guard.trips})")
@@ -298,7 +270,7 @@ class DaqBridgeNode(LifecycleNode):
         self.samples += 1
 
     def publish_motor_torque(self, stamp_ns):
-        self.motor_pub.publish(contract.wrench_msg(stamp_ns, self.backend.applied_torque_nm()))
+        self.motor_pub.publish(contract.wrench_msg(stamp_ns, self.daq.applied_torque_nm()))
 
     def status(self):
         """/diagnostics: error after a DAQ fault and while the watchdog holds the safe
@@ -306,24 +278,23 @@ class DaqBridgeNode(LifecycleNode):
         state = self.state()
         if self.fault is not None:
             return "error", f"DAQ fault: {self.fault}; safe torque written, DAQ closed", state
-        if self.writing and state["watchdog_tripped"]:
+        if self.daq.writing and state["watchdog_tripped"]:
             return "error", "watchdog: no torque command, safe torque written", state
         if state["refused_commands"] or state["clamped_commands"] or state["late_hardware_samples"]:
             return "warn", "commands refused or clamped, or samples late (see values)", state
-        if not self.writing:
+        if not self.daq.writing:
             return "ok", f"{state['lifecycle_state']}: no command is written", state
         return "ok", "running", state
 
     def state(self):
-        backend = self.backend
-        return {"backend": self.daq.backend, "time_mode": self.settings["time_mode"],
+        return {"backend": self.backend_name, "time_mode": self.settings["time_mode"],
                 "lifecycle_state": self.lifecycle_state(),
                 "samples": self.samples, "watchdog_tripped": self.guard.tripped,
                 "watchdog_trips": self.guard.trips, "clamped_commands": self.guard.clamped,
                 "refused_commands": self.guard.refused, "late_commands": self.late_commands,
                 "commands_while_inactive": self.inactive_commands,
-                "late_hardware_samples": getattr(backend, "late_samples", 0),
-                "motor_torque_nm": backend.applied_torque_nm() if backend is not None else None}
+                "late_hardware_samples": self.daq.late_samples(),
+                "motor_torque_nm": self.daq.applied_torque_nm()}
 
     # -- the node's life (main thread) --------------------------------------------------
     def run(self):
@@ -333,7 +304,7 @@ class DaqBridgeNode(LifecycleNode):
         try:
             code = self.start_up()
             while code == 0 and self.inbox.ok() and self.lifecycle_state() != "finalized":
-                if self.writing and not self.run_started:
+                if self.daq.writing and not self.run_started:
                     code = self.run_samples()
                     continue
                 self.inbox.spin_once(IDLE_WAIT_S)  # (a command now is counted, not written)
@@ -385,17 +356,15 @@ class DaqBridgeNode(LifecycleNode):
         """True if every sample of the run was done."""
         publishers = [p for p in (self.encoders_pub, self.bit_load_pub, self.motor_pub,
                                   self.clock_pub) if p is not None]
-        ok = lambda: self.writing and self.inbox.ok()  # noqa: E731
+        ok = lambda: self.daq.writing and self.inbox.ok()  # noqa: E731
         if not (wait_for_all_readers(self, publishers, self.settings["expected_readers"], "daq",
                                      ok=ok)
                 and wait_for_writers(self, self.command_sub, 1, ok=ok)):
             return False
         if not self.lockstep:
             settle(self, self.settings["observer_settle_s"])
-        with self.daq_lock:
-            if not self.writing:
-                return False
-            self.backend.start()  # the sample clock
+        if not self.daq.start():  # the sample clock
+            return False
         return self.run_lockstep() if self.lockstep else self.run_realtime()
 
     def run_lockstep(self):
@@ -404,7 +373,7 @@ class DaqBridgeNode(LifecycleNode):
         new_readers = ReaderWatch(self.encoders_pub)
         for k in range(n):
             self.sample_stamp = stamp = k * self.h_ns
-            sample = self.read_daq()
+            sample = self.daq.read()
             if sample is None:
                 return False  # deactivated or shut down
             self.publish_sample(stamp, sample)
@@ -414,7 +383,7 @@ class DaqBridgeNode(LifecycleNode):
                     self.get_logger().warning(f"a new reader of {contract.ENCODERS}: publishing "
                                               f"the sample at {stamp / 1e9:.6f} s again")
                     self.publish_sample(stamp, sample)
-                return stamp in self.commands or not self.writing
+                return stamp in self.commands or not self.daq.writing
 
             def say(k=k, stamp=stamp):
                 self.get_logger().warning(
@@ -422,7 +391,7 @@ class DaqBridgeNode(LifecycleNode):
                     f"{k}) for over {self.settings['patience_s']} s: is smc_controller_node "
                     "running?")
             if not (self.inbox.spin_until(ready, patience_s=self.settings["patience_s"],
-                                          on_impatience=say) and self.writing):
+                                          on_impatience=say) and self.daq.writing):
                 return False
             self.write(self.commands.pop(stamp))
             self.publish_motor_torque(stamp)
@@ -439,15 +408,15 @@ class DaqBridgeNode(LifecycleNode):
         for k in range(n):
             if k:  # the interval of the previous sample is over: its torque is known
                 self.publish_motor_torque(self.sample_stamp)
-            sample = self.read_daq()  # blocks until the sample clock's k-th tick
+            sample = self.daq.read()  # blocks until the sample clock's k-th tick
             if sample is None:
                 break  # deactivated or shut down
             self.sample_stamp = start_ns + k * self.h_ns
             self.publish_sample(self.sample_stamp, sample)
             deadline = start_s + (k + 1) * self.h_s
             if not (self.inbox.spin_until(lambda: time.monotonic() >= deadline
-                                          or not self.writing, deadline=deadline)
-                    and self.writing):
+                                          or not self.daq.writing, deadline=deadline)
+                    and self.daq.writing):
                 break
             self.end_of_sample()
             self.diagnostics.tick()

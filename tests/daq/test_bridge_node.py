@@ -26,6 +26,8 @@ BRIDGE = "/daq_bridge_node"
 # (the watchdog kept out of the lifecycle tests: each write there is a transition's
 # or a command's)
 NO_WATCHDOG = {"safety__watchdog_samples": 1_000_000}
+# (quick: no settling before the first sample, /diagnostics every 0.2 s)
+QUICK = ("-p", "observer_settle_s:=0.0", "-p", "diagnostics_period_s:=0.2")
 
 
 class Controller:
@@ -202,8 +204,8 @@ def ros2(*args, env):
 
 def test_lifecycle_transitions_in_order_and_the_torque_written_at_each(tmp_path, ros_env):
     process, log_path = start_bridge(tmp_path, ros_env, "-p", "time_mode:=realtime",
-                                     "-p", "run.duration_s:=120.0", autostart=False,
-                                     config_changes=NO_WATCHDOG)
+                                     "-p", "run.duration_s:=120.0", *QUICK,
+                                     autostart=False, config_changes=NO_WATCHDOG)
     controller = Controller(int(ros_env["ROS_DOMAIN_ID"]))
     lifecycle = Lifecycle(controller)
     try:
@@ -211,7 +213,7 @@ def test_lifecycle_transitions_in_order_and_the_torque_written_at_each(tmp_path,
         # unconfigured: the DAQ not even opened
         assert lifecycle.get() == "unconfigured" and read_log(log_path) == []
         # the fallback's ros2lifecycle verbs against it
-        nodes = ros2("lifecycle", "nodes", env=ros_env)
+        nodes = ros2("lifecycle", "nodes", "--spin-time", "1", env=ros_env)
         assert nodes.returncode == 0 and BRIDGE in nodes.stdout.split(), nodes
         got = ros2("lifecycle", "get", "daq_bridge_node", env=ros_env)
         assert (got.returncode, got.stdout) == (0, "unconfigured [1]\n"), got
@@ -278,8 +280,8 @@ def test_a_daq_fault_while_active_goes_to_error_processing(tmp_path, ros_env, fa
                                                            after_error):
     env = dict(ros_env, FAKE_NIDAQMX_WRITE_FAILS=failing_writes)
     process, log_path = start_bridge(tmp_path, env, "-p", "time_mode:=realtime",
-                                     "-p", "run.duration_s:=120.0", autostart=False,
-                                     config_changes=NO_WATCHDOG)
+                                     "-p", "run.duration_s:=120.0", *QUICK,
+                                     autostart=False, config_changes=NO_WATCHDOG)
     controller = Controller(int(ros_env["ROS_DOMAIN_ID"]))
     lifecycle = Lifecycle(controller)
     try:
