@@ -32,11 +32,15 @@ usage: scripts/run_rig.sh [--scenario NAME] [--params FILE] [--set section.key=v
                     and parameters
   --plant sim|daq   sim (default): rig_sim_node and actuator_node; daq: daq_bridge_node
                     in their place (the real rig through NI-DAQmx, or the core's model as
-                    mock hardware, as its DAQ config says); nothing else changes
+                    mock hardware, as its DAQ config says); nothing else changes. The
+                    bridge is a managed node: `ros2 lifecycle set` configures it (the DAQ
+                    opens, the safe torque is written), then activates it (logged in
+                    RUN/lifecycle.log)
   --daq-config FILE the DAQ bridge's hardware configuration (default: daq_bridge_node's
                     config/daq.yaml)
   --dry-run         with --plant daq: open the DAQ channels, print one scaled sample,
-                    write nothing, and exit (no node is started)
+                    write nothing, and exit (no node is started; what configure opens,
+                    never activated)
   --respawn         restart the controller or actuator_node when it dies (as launch's
                     respawn does); lockstep pauses meanwhile and resumes
   --wrap NODE=CMD   start NODE under CMD, e.g. --wrap "smc_controller_node=ip netns exec
@@ -226,6 +230,8 @@ case "$plant" in
   daq) plant_node=daq_bridge_node ;;
   *) die "--plant must be sim or daq, not '$plant'" ;;
 esac
+# The bridge's fully-qualified ROS node name, for `ros2 lifecycle` (in the rig's namespace).
+bridge_node=${namespace%/}/daq_bridge_node
 if [ "$plant" = sim ] && { [ -n "$daq_config" ] || [ $dry_run = 1 ]; }; then
   die "--daq-config and --dry-run go with --plant daq"
 fi
@@ -486,7 +492,8 @@ if [ "$plant" = sim ]; then
     -p "expected_writers:=$writers" -p "$(report rig_sim_node)" "${lead_args[@]}"
 else
   start daq_bridge_node daq_bridge_node daq_bridge_node -p "expected_readers:=$readers" \
-    -p "expected_writers:=$writers" -p "$(report daq_bridge_node)" "${daq_args[@]}"
+    -p "expected_writers:=$writers" -p "$(report daq_bridge_node)" -p autostart:=false \
+    "${daq_args[@]}"
 fi
 echo "run_rig.sh: $scenario, $mode, plant $plant, ROS_DOMAIN_ID=$ROS_DOMAIN_ID," \
   "namespace $namespace; logs in $run_dir" >&2
@@ -497,6 +504,36 @@ echo "run_rig.sh: $scenario, $mode, plant $plant, ROS_DOMAIN_ID=$ROS_DOMAIN_ID,"
 failed=()
 respawned=()
 started_s=$SECONDS
+# The bridge is a managed (lifecycle) node: this script configures it (the DAQ opens,
+# the safe torque is written), then activates it (its run starts once its readers and
+# the controller's writer are matched), with `ros2 lifecycle set`: the ROS 2
+# installation's, or the fallback's. The CLI says "Transitioning failed" with exit 0:
+# its words decide. "Node not found" while the node is still starting: asked again.
+LIFECYCLE_TIMEOUT_S=60  # wall s for one transition, the node's start included
+LIFECYCLE_RETRY_S=0.5
+lifecycle_set() {  # lifecycle_set TRANSITION: true once the bridge took it
+  local out deadline=$((SECONDS + LIFECYCLE_TIMEOUT_S))
+  while alive daq_bridge_node && [ $interrupted = 0 ]; do
+    out=$(timeout -s INT "$LIFECYCLE_TIMEOUT_S" ros2 lifecycle set "$bridge_node" "$1" 2>&1)
+    echo "ros2 lifecycle set $bridge_node $1: ${out:-no answer}" >>"$run_dir/lifecycle.log"
+    case "$out" in
+      *"Transitioning successful"*) return 0 ;;
+      *"Node not found"*) [ $SECONDS -lt $deadline ] || break; sleep "$LIFECYCLE_RETRY_S" ;;
+      *) break ;;
+    esac
+  done
+  [ $interrupted = 0 ] && alive daq_bridge_node &&
+    echo "run_rig.sh: ros2 lifecycle set $bridge_node $1: ${out:-no answer}" >&2
+  return 1
+}
+if [ "$plant" = daq ]; then
+  for transition in configure activate; do
+    lifecycle_set "$transition" && continue
+    [ $interrupted = 0 ] && alive daq_bridge_node &&
+      failed+=("daq_bridge_node (ros2 lifecycle set $bridge_node $transition: not done)")
+    break
+  done
+fi
 while alive "$plant_node"; do
   for name in "${order[@]}"; do
     [ "$name" = "$plant_node" ] && continue
