@@ -10,6 +10,7 @@ from graph_helpers import COMPARED, offline, run_rig
 from helpers import ROOT
 from rig_core.bag import topic_table
 
+SMC_ON_AT_10_S = "controller.on_intervals_s=[[10, .inf]]"
 METRICS = ("amplitude_rad_s", "mean_bit_velocity_rad_s", "stuck_fraction", "vrf_percent",
            "final_bit_velocity_rad_s", "final_motor_torque_nm", "peak_motor_torque_nm")
 
@@ -40,17 +41,24 @@ def test_lockstep_fig8a_on_the_bridge_gives_the_simulators_samples(tmp_path, ros
 
 
 def test_realtime_fig8a_on_the_bridge_matches_lockstep(tmp_path, ros_env):
-    run = run_rig(tmp_path, ros_env, "--scenario", "fig8a", "--plant", "daq", "--realtime",
-                  timeout=200)
+    # fig8a's SMC switched on at 10 s, not 30, and 30 s in all (60 s before: the same
+    # check, twice the suite's time); its limit cycle is measured over the last 5 s
+    args = ("--scenario", "fig8a", "--duration", "30", "--set", SMC_ON_AT_10_S)
+    run = run_rig(tmp_path, ros_env, *args, "--plant", "daq", "--realtime", timeout=200)
     m = run.metrics
-    _, lockstep = offline(tmp_path, "fig8a")
-    print(f"\nrealtime fig8a on the bridge: VRF {m['vrf_percent']:.2f} % (lockstep "
-          f"{lockstep['vrf_percent']:.2f} %), late commands {m['late_commands']}")
-    assert m["samples_received"] == m["samples_expected"] == 6001
+    reference, lockstep = offline(tmp_path, *args[1:])
+    amplitude = {name: np.ptp(samples["omega_b_rad_s"][samples["time_s"] >= 25.0])
+                 for name, samples in (("realtime", run.samples), ("lockstep", reference))}
+    print(f"\nrealtime fig8a on the bridge: amplitude over 25-30 s {amplitude['realtime']:.3f} "
+          f"rad/s (lockstep {amplitude['lockstep']:.3f}), late commands {m['late_commands']}")
+    assert m["samples_received"] == m["samples_expected"] == 3001
     assert np.allclose(np.diff(run.samples["time_s"]), 0.01, atol=1e-9)  # no sample skipped
-    # the realtime test's tolerance, on the stuck fraction; and the VRF within 5 points
+    # the realtime test's tolerance, on the stuck fraction; and the amplitude within 5
+    # points of the VRF (5 % of the uncontrolled amplitude)
     assert abs(m["stuck_fraction"] - lockstep["stuck_fraction"]) <= 0.1
-    assert abs(m["vrf_percent"] - lockstep["vrf_percent"]) <= 5.0
+    assert abs(amplitude["realtime"] - amplitude["lockstep"]) <= \
+        0.05 * lockstep["reference_amplitude_rad_s"]
+    assert 1.0 < amplitude["lockstep"] < 4.0  # (the delayed SMC's limit cycle: it has teeth)
     assert m["watchdog_trips"] == 0
 
 
