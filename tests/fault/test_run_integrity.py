@@ -29,7 +29,7 @@ def domain_of(run):
 
 
 # A lockstep run long enough to freeze a node in it (fig8a's 60 s take ~1.2 s at RTF 50)
-LONG_LOCKSTEP = ("--duration", "600")
+LONG_LOCKSTEP = ("--duration", "300")
 FROZEN_CONTROLLER_RUN = ("--duration", "100")
 
 
@@ -100,7 +100,7 @@ def test_an_observer_frozen_3_s_in_realtime_costs_the_loop_nothing(tmp_path, ros
 
 def test_a_monitor_frozen_4_s_in_lockstep_delays_the_run_and_loses_nothing(tmp_path, ros_env):
     """Before: 1515-2534 samples never reached the monitor and the run hung."""
-    # 600 s simulated: a lockstep fig8a of 60 s is over in ~1.2 s at RTF 50
+    # 300 s simulated: a lockstep fig8a of 60 s is over in ~1.2 s at RTF 50
     run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LONG_LOCKSTEP)
     wait_until_running(run)
     time.sleep(0.5)
@@ -227,22 +227,22 @@ def two_busy_loops():
         hog.wait()
 
 
-def test_100_hz_realtime_25_s_recorded_beside_two_busy_loops_is_whole(tmp_path, ros_env,
+def test_100_hz_realtime_15_s_recorded_beside_two_busy_loops_is_whole(tmp_path, ros_env,
                                                                      two_busy_loops):
-    # (25 s: 2500 periods of two busy processes on both cores; 60 s before, which
-    # found nothing more and cost the suite 35 s)
+    # (15 s: 1500 periods beside two busy processes on both cores; 60 s before, which
+    # found nothing more and cost the suite 45 s)
     bag = tmp_path / "busy_bag"
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--realtime", "--duration", "25",
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--realtime", "--duration", "15",
                     "--bag", bag)
     assert run.wait(timeout=280) == 0, run.stderr
     m = run.metrics
     print(f"\n100 Hz beside two busy loops: late ticks {m['late_ticks']}, late torques "
           f"{m['late_torques']}, latency p99 {m['latency_p99_ms']:.3f} ms")
-    assert m["samples_received"] == m["samples_expected"] == 2501
+    assert m["samples_received"] == m["samples_expected"] == 1501
     with AnyReader([bag]) as reader:  # every sample and command in the bag (rosbags)
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert json.loads(read_metadata(bag)["custom_data"]["run_integrity"])["complete"] is True
-    assert counts["/rig/encoders"] == 2501 and counts["/rig/bit_load"] == 2501
-    assert counts["/rig/torque_command"] >= 2501
+    assert counts["/rig/encoders"] == 1501 and counts["/rig/bit_load"] == 1501
+    assert counts["/rig/torque_command"] >= 1501
     stamps = run.samples["time_s"]
     assert np.allclose(np.diff(stamps), 0.01, atol=1e-9)

@@ -70,8 +70,8 @@ def test_fig9_switch_instants_take_effect_at_their_samples(tmp_path, ros_env):
 def test_the_simulator_never_steps_on_stale_input(tmp_path, ros_env):
     # Freeze the converter mid-run: the simulator says once what it waits for, does
     # not step, and resumes when the torque comes; the samples are unchanged.
-    # 600 s simulated: long enough to freeze the converter 0.5 s in (RTF 20-50)
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", "--duration", "600")
+    # 300 s simulated: long enough to freeze the converter 0.5 s in (RTF 20-50)
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", "--duration", "300")
     assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=60), run.log("rig_sim_node")
     time.sleep(0.5)
     actuator = run.stop("actuator_node")
@@ -83,5 +83,5 @@ def test_the_simulator_never_steps_on_stale_input(tmp_path, ros_env):
     assert run.wait() == 0, run.stderr
     log = run.log("rig_sim_node")
     assert log.count("waiting for /rig/motor_torque stamped") == 1, log
-    reference, _ = offline(tmp_path, "fig8a", "--duration", "600")
+    reference, _ = offline(tmp_path, "fig8a", "--duration", "300")
     assert_same_samples(run.samples, reference)

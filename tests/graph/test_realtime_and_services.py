@@ -1,6 +1,8 @@
 """Realtime mode on a wall-clock timer, and switching the controller by its service."""
 
 import json
+import os
+import signal
 import time
 
 import numpy as np
@@ -54,7 +56,8 @@ def test_realtime_runs_on_schedule_at_100_hz_and_takes_a_set_point_mid_run(tmp_p
         problems = [line for line in run.stderr.splitlines() if line.startswith("  - ")]
         assert len(problems) == 1 and "command(s) after the sample interval they were for " \
             f"(the first: sample {k} (" in problems[0], run.stderr
-        assert run.metrics["late_commands"] <= 20
+        late = int(problems[0].split(" got ")[1].split()[0])
+        assert late <= 20, problems[0]
     else:
         assert code == 0, run.stderr
     m = run.metrics
@@ -107,10 +110,14 @@ def call_enable(domain_env, on, timeout_s=60.0):
 
 def test_enable_service_switches_the_controller_at_the_next_sample(tmp_path, ros_env):
     # fig3's schedule never switches on; the service does, mid-run.
-    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--duration", "600")  # (RTF ~50)
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--duration", "300")  # (RTF ~50)
     assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=60)
     time.sleep(0.5)
-    response = call_enable(ros_env, True)
+    pid = run.stop("rig_sim_node")  # (held while the client finds the service: mid-run)
+    try:
+        response = call_enable(ros_env, True)
+    finally:
+        os.kill(pid, signal.SIGCONT)
     assert response.success and "on" in response.message
     assert run.wait() == 0, run.stderr
     command = run.samples["command_torque_nm"]

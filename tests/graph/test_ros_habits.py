@@ -39,6 +39,31 @@ def param_get(env, node, key, tries_s=30.0):
             return result
 
 
+def set_parameters(env, node_name, values):
+    """[(successful, reason)] of setting each (key, value) on ``node_name``, one request
+    each, from one rclpy client."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
+    try:
+        node = rclpy.create_node("test_operator", context=context)
+        client = AsyncParameterClient(node, node_name)
+        assert client.wait_for_services(timeout_sec=60)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        out = []
+        for key, value in values:
+            future = client.set_parameters([Parameter(key, value=value)])
+            executor.spin_until_future_complete(future, timeout_sec=60)
+            [result] = future.result().results
+            out.append((result.successful, result.reason))
+        return out
+    finally:
+        rclpy.shutdown(context=context)
+
+
 def test_two_rigs_share_a_domain_in_two_namespaces(tmp_path, ros_env):
     # the same domain for both (ros_env's); the second in /rig2 with another set-point
     root_rig = start_rig(tmp_path / "a", ros_env, "--scenario", "fig4a", "--duration", "8",
@@ -125,15 +150,18 @@ def test_ros2_param_on_a_node_refuses_what_it_cannot_honour(tmp_path, ros_env):
                 ) in described
         assert "Parameter name: controller.omega_d\n  Type: double\n  Description: desired " \
             "bit speed [rad/s]\n  Constraints:\n    Additional constraints: live" in described
-        refusals = [("plant.J_t", "-5.0", "Trying to set a read-only parameter: plant.J_t"),
-                    ("controller.omega_d", "banana", "Wrong parameter type"),
-                    ("controller.lambda", "-1.0", "out of range"),
-                    ("controller.lambda", "0.0", "controller.lambda = 0.0 1/s: must be > 0"),
+        result = ros2(ros_env, "param", "set", name, "plant.J_t", "-5.0")
+        assert result.stderr.strip() == \
+            "Setting parameter failed: Trying to set a read-only parameter: plant.J_t.", \
+            result.stderr
+        # the rest through one client (each ros2 call is a new participant: ~1 s each)
+        refusals = [("controller.omega_d", "banana", "Wrong parameter type"),
+                    ("controller.lambda", -1.0, "out of range"),
+                    ("controller.lambda", 0.0, "controller.lambda = 0.0 1/s: must be > 0"),
                     ("controller.law", "pi", "read-only")]
-        for key, value, reason in refusals:
-            result = ros2(ros_env, "param", "set", name, key, value)
-            assert "Setting parameter failed" in result.stderr and reason in result.stderr, \
-                (key, value, result.stderr)
+        reasons = set_parameters(ros_env, name, [(key, value) for key, value, _ in refusals])
+        for (key, value, reason), (successful, why) in zip(refusals, reasons):
+            assert not successful and reason in why, (key, value, why)
         assert param_get(ros_env, name, "plant.J_t").stdout.strip() == "Double value is: 13.93"
         # an integer is the number the operator meant
         result = ros2(ros_env, "param", "set", name, "controller.omega_d", "5")
