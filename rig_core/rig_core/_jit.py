@@ -11,13 +11,22 @@ import os
 from pathlib import Path
 
 
+def _source_digest():
+    """A hash of every source of this package (its numba cache's folder; and what a
+    study's Dask workers must share with the client, rig_core.study.engine)."""
+    sources = sorted(Path(__file__).resolve().parent.rglob("*.py"))
+    return hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
+
+
+SOURCE_DIGEST = _source_digest()
+
+
 def _cache_dir():
     """numba's on-disk cache checks only the source file of each compiled function, not
     those of the kernels it calls (a kernel of plant.py inlined into simulate.py's
     loop stays stale after plant.py changes). So the cache lives in a folder named
     after a hash of every source of this package: any change starts a fresh one."""
-    sources = sorted(Path(__file__).resolve().parent.rglob("*.py"))
-    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
+    digest = SOURCE_DIGEST
     base = os.environ.get("RIG_CORE_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "rig_core", "numba")
     return os.path.join(base, digest)

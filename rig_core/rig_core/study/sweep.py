@@ -1,30 +1,27 @@
-"""``rigctl sweep``: a scenario over every combination of a parameter grid, on all cores."""
+"""``rigctl sweep``: a scenario over every combination of a parameter grid, as chunks
+of runs on Dask (rig_core.study.engine); ``rigctl map`` is a sweep of two keys."""
 
 import itertools
-import os
-import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-import multiprocessing
+import math
 
 import numpy as np
 import yaml
 
 from rig_core.params import ParameterError
-from rig_core.study.simulate import evaluate, is_controlled, uncontrolled_amplitude
+from rig_core.study.simulate import evaluate
+from rig_core.study.store import BOOL, FLOAT, TEXT
 
 # Metrics reported per combination.
 ROW_METRICS = ("amplitude_rad_s", "mean_bit_velocity_rad_s", "stuck_fraction",
                "stick_slip_period_s", "vrf_percent", "peak_motor_torque_nm",
                "final_bit_velocity_rad_s", "final_motor_torque_nm")
-# Work is sent to the workers in chunks of about this many runs.
-CHUNK_RUNS = 20
 
 
-def parse_grid(text):
+def parse_grid(text, option="--grid"):
     """"section.key=v1,v2,..." or "section.key=start:stop:count" -> (key, values)."""
     key, sep, values = text.partition("=")
     if not sep or not key.strip() or not values.strip():
-        raise ParameterError(f"--grid {text!r}: expected section.key=v1,v2,... or "
+        raise ParameterError(f"{option} {text!r}: expected section.key=v1,v2,... or "
                              "section.key=start:stop:count")
     key = key.strip()
     if values.count(":") == 2 and "," not in values:
@@ -35,7 +32,7 @@ def parse_grid(text):
                 raise ValueError
             return key, [float(v) for v in np.linspace(float(start), float(stop), count)]
         except ValueError:
-            raise ParameterError(f"--grid {text!r}: start:stop:count needs two numbers and a "
+            raise ParameterError(f"{option} {text!r}: start:stop:count needs two numbers and a "
                                  "whole count >= 1") from None
     return key, [yaml.safe_load(v) for v in values.split(",")]
 
@@ -46,42 +43,84 @@ def combinations(grids):
     return [dict(zip(keys, values)) for values in itertools.product(*(v for _, v in grids))]
 
 
-def _run_chunk(scenario, params, chunk):
-    rows = []
-    for overrides in chunk:
-        _, m = evaluate(scenario, params.replace(overrides))
-        rows.append({**overrides, **{k: m[k] for k in ROW_METRICS},
-                     "implausible": "; ".join(m.get("implausible", [])) or None})
-    return rows
+def stick_slip(row):
+    """Whether a run's bit still sticks in the metric window (the paper's "no stick"
+    claims are stuck_fraction == 0: rig_core.study.reproduce)."""
+    return row["stuck_fraction"] is not None and row["stuck_fraction"] > 0
 
 
-def sweep(scenario, params, grids, jobs=None, progress=None):
-    """Rows of metrics, one per combination, in grid order; and the wall time."""
-    combos = combinations(grids)
-    for overrides in combos:  # fail before any work on a bad value
-        params.replace(overrides)
-    if is_controlled(params):
-        uncontrolled_amplitude(params)  # once here; forked workers inherit the cache
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(combos)))
-    chunks = [combos[i:i + CHUNK_RUNS] for i in range(0, len(combos), CHUNK_RUNS)]
-    bar = progress(total=len(combos)) if progress else None
-    started = time.perf_counter()
-    results = [None] * len(chunks)
-    if jobs == 1:
-        for i, chunk in enumerate(chunks):
-            results[i] = _run_chunk(scenario, params, chunk)
-            if bar:
-                bar.update(len(chunk))
-    else:
-        # fork: workers inherit the compiled kernels instead of loading them again
-        context = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            futures = {pool.submit(_run_chunk, scenario, params, chunk): i
-                       for i, chunk in enumerate(chunks)}
-            for future in as_completed(futures):
-                results[futures[future]] = future.result()
-                if bar:
-                    bar.update(len(chunks[futures[future]]))
-    if bar:
-        bar.close()
-    return [row for chunk in results for row in chunk], time.perf_counter() - started
+def metric_row(m):
+    """A run's metrics as a row's columns (and why it cannot stand, if so)."""
+    return {**{k: m[k] for k in ROW_METRICS},
+            "implausible": "; ".join(m.get("implausible", [])) or None}
+
+
+class GridJob:
+    """Run r of a sweep: the r-th combination of the grids (itertools.product's order,
+    the first grid slowest), decoded from r alone."""
+
+    def __init__(self, scenario, params, grids):
+        self.scenario, self.params = scenario, params
+        self.grids = [(key, list(values)) for key, values in grids]
+        self.runs = math.prod(len(values) for _, values in self.grids)
+        self.warm_params = params
+
+    def overrides(self, r):
+        out = {}
+        for key, values in reversed(self.grids):
+            r, i = divmod(r, len(values))
+            out[key] = values[i]
+        return dict(reversed(list(out.items())))
+
+    def run(self, r):
+        overrides = self.overrides(r)
+        _, m = evaluate(self.scenario, self.params.replace(overrides))
+        return {**overrides, **metric_row(m)}
+
+    def definition(self):
+        return {"scenario": self.scenario.name, "params": self.params.flat(),
+                "grids": [[key, values] for key, values in self.grids]}
+
+    def columns(self):
+        return ([(key, value_kind(values)) for key, values in self.grids]
+                + [(k, FLOAT) for k in ROW_METRICS]
+                + [("stick_slip", BOOL), ("implausible", TEXT)])
+
+
+def value_kind(values):
+    """A table column's kind for a grid's values: numbers, else text (a law's name)."""
+    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    return FLOAT if numbers else TEXT
+
+
+def check_grids(params, grids):
+    """Every value of every grid on its own (cheap, before any work): a bad one raises
+    ParameterError naming it. (A combination that is bad only as a whole is refused by
+    the run that meets it.)"""
+    for key, values in grids:
+        for value in values:
+            params.replace({key: value})
+
+
+def sweep(scenario, params, grids, jobs=None, progress=None, scheduler=None, out=None,
+          chunk_runs=None, say=None):
+    """Rows of metrics, one per combination, in grid order; and the wall time (cluster
+    start included). ``jobs``: the embedded cluster's workers (default every core);
+    ``scheduler``: a running Dask cluster instead; ``out``: a study folder (resumable)."""
+    rows, stats = sweep_study(scenario, params, grids, jobs, progress, scheduler, out,
+                              chunk_runs, say)
+    return rows, stats["wall_s"]
+
+
+def sweep_study(scenario, params, grids, workers=None, progress=None, scheduler=None, out=None,
+                chunk_runs=None, say=None, command="sweep"):
+    """(rows, the engine's stats) of a sweep; see sweep."""
+    from rig_core.study.engine import run_study
+    check_grids(params, grids)
+    job = GridJob(scenario, params, grids)
+    rows, stats = run_study(job, command, out, chunk_runs, scheduler, workers, progress, say)
+    if out is not None:
+        from rig_core.study.store import write_table
+        stats["table"] = str(write_table([{**row, "stick_slip": stick_slip(row)} for row in rows],
+                                         job.columns(), f"{out}/runs"))
+    return rows, stats
