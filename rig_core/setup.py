@@ -14,6 +14,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/config/targets", glob("config/targets/*.yaml")),
         ("share/" + package_name + "/config/calibrations", glob("config/calibrations/*.yaml")),
+        ("share/" + package_name + "/config/distributions", glob("config/distributions/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
