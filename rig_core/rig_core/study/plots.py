@@ -2,6 +2,8 @@
 portrait w_b against th_t - th_b, stick-slip (controller off) in green and the
 controlled part in blue, switch instants marked."""
 
+import textwrap
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -207,3 +209,143 @@ def fit_figure(recordings, result, path, max_recordings=4):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return path
+
+
+# The Monte Carlo figure's panels: (metric, axis label, scale of the values shown).
+MONTECARLO_PANELS = (("vrf_percent", "VRF [%]", 1.0),
+                     ("stuck_fraction", "stuck [% of the window's samples]", 100.0),
+                     ("peak_motor_torque_nm", "peak motor torque [N m]", 1.0))
+HISTOGRAM_BINS = 40
+
+
+def montecarlo_figure(rows, summary, path, title, params):
+    """``rigctl montecarlo``: per metric, the histogram of the measured runs (one per
+    law) and their empirical CDF (right axis); P(stick-slip) with its 95 % interval in
+    the legend. ``summary``: rig_core.study.montecarlo.summarize's."""
+    fig, axes = plt.subplots(1, len(MONTECARLO_PANELS), figsize=(5.2 * len(MONTECARLO_PANELS), 4.6))
+    for ax, (metric, label, scale) in zip(axes, MONTECARLO_PANELS):
+        cdf_ax = ax.twinx()
+        series = {}
+        for law in summary:
+            good = [r for r in rows if r["law"] == law and not r["rejected"]
+                    and not r["implausible"] and r[metric] is not None]
+            series[law] = np.sort(np.array([r[metric] for r in good], dtype=float) * scale)
+        values = np.concatenate([v for v in series.values() if v.size] or [np.zeros(1)])
+        low, high = float(values.min()), float(values.max())
+        bins = np.linspace(low, high if high > low else low + 1.0, HISTOGRAM_BINS + 1)
+        for colour, (law, v) in zip(VARIANT_COLOURS[1:], series.items()):
+            if not v.size:
+                continue
+            s = summary[law]
+            p, (p_low, p_high) = s["p_stick_slip"], s["p_stick_slip_95"]
+            name = (f"{law}: P(stick-slip) {100 * p:.1f} % [{100 * p_low:.1f}, "
+                    f"{100 * p_high:.1f}]" if p is not None else law)
+            ax.hist(v, bins=bins, color=colour, alpha=0.45, label=name)
+            cdf_ax.step(v, np.arange(1, v.size + 1) / v.size, where="post", color=colour, lw=1.2)
+        ax.set_xlabel(label)
+        ax.set_ylabel("runs")
+        cdf_ax.set_ylabel("CDF")
+        cdf_ax.set_ylim(0.0, 1.02)
+        ax.grid(alpha=0.3)
+        if metric == "stuck_fraction":
+            ax.legend(fontsize=7, loc="center right")
+    runs = sum(s["runs"] for s in summary.values())
+    cut = sum(s["rejected"] for s in summary.values())
+    bad = sum(s["implausible"] for s in summary.values())
+    fig.suptitle(textwrap.fill(title, 160) + f"\n{runs} runs ({cut} draws rejected by the core, "
+                 f"{bad} implausible: left out); histogram (left axis) and CDF (right axis)",
+                 fontsize=10)
+    fig.text(0.01, 0.005, calibrated_caption(params), fontsize=7, wrap=True, va="bottom")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _edges(values):
+    """Cell edges of a heat map's axis: midpoints between values, the ends mirrored."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 1:
+        half = abs(v[0]) * 0.05 or 0.5
+        return np.array([v[0] - half, v[0] + half])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.concatenate(([v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]))
+
+
+def _outline(ax, x_edges, y_edges, region, **style):
+    """The border of a set of cells (region[j, i]: the cell of y j, x i): every cell
+    edge with the region on one side only."""
+    from matplotlib.collections import LineCollection
+    ny, nx = region.shape
+    padded = np.zeros((ny + 2, nx + 2), dtype=bool)
+    padded[1:-1, 1:-1] = region
+    segments = []
+    for j, i in zip(*np.nonzero(region)):
+        x0, x1, y0, y1 = x_edges[i], x_edges[i + 1], y_edges[j], y_edges[j + 1]
+        if not padded[j, i + 1]:       # below
+            segments.append([(x0, y0), (x1, y0)])
+        if not padded[j + 2, i + 1]:   # above
+            segments.append([(x0, y1), (x1, y1)])
+        if not padded[j + 1, i]:       # left
+            segments.append([(x0, y0), (x0, y1)])
+        if not padded[j + 1, i + 2]:   # right
+            segments.append([(x1, y0), (x1, y1)])
+    if segments:
+        ax.add_collection(LineCollection(segments, **style))
+
+
+def stability_map_figure(x, y, cells, metric, path, title, params, marker=None):
+    """``rigctl map``: ``metric`` over the (x, y) grid as a heat map, the cells where
+    the bit sticks outlined (and hatched), implausible cells crossed and left grey.
+    ``x``, ``y``: (key, values); ``cells[j][i]``: the row of (x_i, y_j); ``marker``:
+    (x, y) of the scenario's own setting, starred."""
+    (x_key, x_values), (y_key, y_values) = x, y
+    from rig_core.study.sweep import stick_slip
+    ny, nx = len(y_values), len(x_values)
+    value = np.full((ny, nx), np.nan)
+    stuck = np.zeros((ny, nx), dtype=bool)
+    implausible = np.zeros((ny, nx), dtype=bool)
+    for j in range(ny):
+        for i in range(nx):
+            row = cells[j][i]
+            if row["implausible"]:
+                implausible[j, i] = True
+                continue
+            if row[metric] is not None:
+                value[j, i] = row[metric]
+            stuck[j, i] = stick_slip(row)
+    x_edges, y_edges = _edges(x_values), _edges(y_values)
+    fig, ax = plt.subplots(figsize=(7.4, 5.6))
+    cmap = plt.get_cmap("viridis").copy()
+    cmap.set_bad("0.8")
+    mesh = ax.pcolormesh(x_edges, y_edges, np.ma.masked_invalid(value), cmap=cmap,
+                         shading="flat")
+    fig.colorbar(mesh, ax=ax, label=metric)
+    for j, i in zip(*np.nonzero(stuck)):
+        ax.add_patch(plt.Rectangle((x_edges[i], y_edges[j]), x_edges[i + 1] - x_edges[i],
+                                   y_edges[j + 1] - y_edges[j], fill=False, hatch="//",
+                                   edgecolor="white", lw=0, alpha=0.6))
+    _outline(ax, x_edges, y_edges, stuck, colors="red", linewidths=1.6)
+    if implausible.any():
+        j, i = np.nonzero(implausible)
+        ax.plot(np.asarray(x_values, float)[i], np.asarray(y_values, float)[j], "kx", ms=5,
+                label="implausible (limits.*)")
+    if marker is not None:
+        ax.plot(*marker, marker="*", color="white", mec="black", ms=13, ls="none",
+                label="the scenario's setting")
+    ax.plot([], [], color="red", lw=1.6, label="stick-slip (bit stuck in the window)")
+    ax.set_xlim(x_edges[0], x_edges[-1])
+    ax.set_ylim(y_edges[0], y_edges[-1])
+    ax.set_xlabel(x_key)
+    ax.set_ylabel(y_key)
+    # above the cells, not over them
+    ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, frameon=False,
+              borderaxespad=0.2)
+    ax.set_title(title, fontsize=9, pad=20)
+    fig.text(0.01, 0.005, textwrap.fill(calibrated_caption(params), 150), fontsize=6,
+             va="bottom")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
