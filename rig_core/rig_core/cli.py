@@ -1,4 +1,5 @@
-"""rigctl: simulate the emulated rig offline, reproduce the paper, sweep parameters."""
+"""rigctl: simulate the emulated rig offline, reproduce the paper, sweep parameters, study
+robustness (Monte Carlo) and stability maps."""
 
 import argparse
 import contextlib
@@ -65,6 +66,23 @@ def _add_parameter_options(parser):
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                         dest="sets", help="override one parameter, e.g. --set plant.J_b=1.1")
     parser.add_argument("--duration", type=float, metavar="S", help="simulated time, s")
+
+
+def _add_engine_options(parser, out_required):
+    """Where and how a study runs (rig_core.study.engine) and where it keeps its results."""
+    parser.add_argument("--workers", "--jobs", dest="workers", type=_whole_positive, metavar="N",
+                        help="worker processes of the embedded Dask cluster (default: every "
+                             "core)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                        help="run on this running Dask cluster instead (`dask scheduler`, "
+                             "`dask worker` with this rig_core)")
+    parser.add_argument("--chunk", type=_whole_positive, metavar="RUNS",
+                        help="runs per task (default: from the study's size, at most 100)")
+    parser.add_argument("--out", required=out_required, metavar="DIR",
+                        help="the study's folder: its results as they come (resumable: the "
+                             "same command again does only what is missing), the table"
+                        + (", figure and summary" if out_required else ""))
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _print_summary(m):
@@ -185,27 +203,135 @@ def cmd_compare(args):
     return 0
 
 
+def _say(text):
+    print(f"rigctl: {text}", file=sys.stderr)
+
+
+def _engine_line(stats):
+    """How a study ran: runs, time, workers."""
+    done = stats["runs"] - stats["runs_run"]
+    if not stats["runs_run"]:
+        return f"nothing to run: its {done} runs were done already"
+    return (f"{stats['runs_run']} runs in {stats['wall_s']:.2f} s on {stats['workers']} Dask "
+            f"worker{'s' if stats['workers'] != 1 else ''} ({stats['cluster_s']:.1f} s of it "
+            f"starting them), in {stats['chunks']} chunks of {stats['chunk_runs']}"
+            + (f"; {done} runs were done already" if done else ""))
+
+
 def cmd_sweep(args):
-    from rig_core.study.sweep import ROW_METRICS, parse_grid, sweep
+    from rig_core.study.sweep import ROW_METRICS, parse_grid, sweep_study
     scenario, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
     grids = [parse_grid(g) for g in args.grid]
-    rows, wall_s = sweep(scenario, params, grids, jobs=args.jobs,
-                         progress=None if args.json else _progress(desc="runs", unit="run"))
+    rows, stats = sweep_study(scenario, params, grids, args.workers,
+                              None if args.json or args.quiet else _progress(desc="runs",
+                                                                             unit="run"),
+                              args.scheduler, args.out, args.chunk, _say)
     implausible = [f"run {i} ({', '.join(f'{k}={row[k]}' for k, _ in grids)}): {row['implausible']}"
                    for i, row in enumerate(rows) if row["implausible"]]
     if args.json:
         print(json.dumps(json_safe({"scenario": scenario.name, "runs": len(rows),
-                                    "grid": {k: v for k, v in grids}, "wall_s": wall_s,
-                                    "implausible_runs": len(implausible), "rows": rows})))
+                                    "grid": {k: v for k, v in grids}, "wall_s": stats["wall_s"],
+                                    "engine": stats, "implausible_runs": len(implausible),
+                                    "rows": rows})))
     else:
         keys = [k for k, _ in grids] + list(ROW_METRICS)
         print("  ".join(f"{k:>14}" for k in keys) + "  plausible")
         for row in rows:
             print("  ".join(f"{'-' if row[k] is None else format(row[k], '.6g'):>14}"
                             for k in keys) + ("  no" if row["implausible"] else "  yes"))
-        print(f"{len(rows)} runs in {wall_s:.2f} s", file=sys.stderr)
+        print(f"{len(rows)} runs: {_engine_line(stats)}"
+              + (f"; table {stats['table']}" if stats.get("table") else ""), file=sys.stderr)
     if implausible:
         return _implausible(f"{len(implausible)} of {len(rows)} runs of the sweep", implausible)
+    return 0
+
+
+def _law(text):
+    """argparse type of --law: a law's name (smc, pi, ...) or LABEL:KEY=V[,KEY=V...]."""
+    from rig_core.params.schema import CONTROL_LAWS
+    from rig_core.study.compare import parse_law
+    if ":" not in text and text in CONTROL_LAWS:
+        return text, {"controller.law": text}
+    try:
+        return parse_law(text)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(f"{exc} (or a law's name: {', '.join(CONTROL_LAWS)})") \
+            from None
+
+
+def _print_montecarlo(result, stats):
+    from rig_core.study.montecarlo import SUMMARY_METRICS
+    print(f"montecarlo {result['scenario']}: {result['samples']} rigs drawn (seed "
+          f"{result['seed']}) over {', '.join(d['key'] for d in result['distributions'])}")
+    for law, s in result["laws"].items():
+        print(f"law {law}: {s['measured']} runs measured, {s['rejected']} draws rejected by "
+              f"the core, {s['implausible']} implausible")
+        if s["p_stick_slip"] is not None:
+            low, high = s["p_stick_slip_95"]
+            print(f"  P(stick-slip) {100 * s['p_stick_slip']:.2f} %  (95 % interval "
+                  f"{100 * low:.2f} .. {100 * high:.2f} %; {s['stick_slip_runs']} runs stick)")
+        columns = ("mean", "p5", "p25", "p50", "p75", "p95", "max")
+        print(f"  {'metric':<22}" + "".join(f"{c:>10}" for c in columns))
+        for metric in SUMMARY_METRICS:
+            q = s["metrics"][metric]
+            print(f"  {metric:<22}" + "".join(f"{q[c]:>10.4g}" if c in q else f"{'-':>10}"
+                                              for c in columns))
+    print(f"wrote {result['table']}, {Path(result['table']).parent}/summary.json and "
+          f"{result['figure']}")
+
+
+def _warn_excluded(what, counts, example, kind):
+    if counts:
+        _say(f"warning: {counts} {what} {kind} (marked in the table, left out of the "
+             f"statistics), e.g. {example}")
+
+
+def cmd_montecarlo(args):
+    from rig_core.study import montecarlo as mc
+    scenario, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
+    path = mc.dist_path(args.dist)
+    distributions = mc.load_distributions(path)
+    result, stats = mc.montecarlo(
+        scenario, params, distributions, args.samples, args.seed, args.law or None, args.out,
+        args.workers, args.scheduler, args.chunk,
+        None if args.json or args.quiet else _progress(desc="runs", unit="run"), _say,
+        dist_file=path)
+    result["engine"] = stats
+    for law, s in result["laws"].items():
+        _warn_excluded(f"draws of law {law}", s["rejected"], s["rejected_example"],
+                       "were rejected by the core")
+        _warn_excluded(f"runs of law {law}", s["implausible"], "see the implausible column",
+                       "left the plausibility limits")
+    if args.json:
+        print(json.dumps(json_safe(result)))
+    else:
+        _print_montecarlo(result, stats)
+        print(_engine_line(stats), file=sys.stderr)
+    return 0
+
+
+def cmd_map(args):
+    from rig_core.study.stability_map import parse_axis, stability_map
+    scenario, params = rig_scenarios.resolve(args.scenario, args.params, args.sets, args.duration)
+    x, y = parse_axis(args.x, "--x"), parse_axis(args.y, "--y")
+    result, stats = stability_map(
+        scenario, params, x, y, args.metric, args.out, args.plot, args.workers, args.scheduler,
+        args.chunk, None if args.json or args.quiet else _progress(desc="runs", unit="run"),
+        _say)
+    result["engine"] = stats
+    if result["implausible_cells"]:
+        _say(f"warning: {result['implausible_cells']} cells left the plausibility limits "
+             "(crossed on the map, marked in the table)")
+    if args.json:
+        print(json.dumps(json_safe(result)))
+    else:
+        fmt = (lambda v: "-" if v is None else f"{v:.4g}")
+        print(f"map {scenario.name}: {result['metric']} over {x[0]} ({len(x[1])}) x {y[0]} "
+              f"({len(y[1])}): {result['cells']} cells, stick-slip in "
+              f"{result['stick_slip_cells']}, {result['metric']} {fmt(result['min'])} .. "
+              f"{fmt(result['max'])}")
+        print(f"wrote {result['figure']}, {result['table']} and {args.out}/map.json")
+        print(_engine_line(stats), file=sys.stderr)
     return 0
 
 
@@ -484,14 +610,50 @@ def build_parser():
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("sweep", help="a scenario over a parameter grid, on all cores")
+    p = sub.add_parser("sweep", help="a scenario over a parameter grid, on Dask (every core, "
+                       "or a running cluster)")
     p.add_argument("--scenario", required=True)
     p.add_argument("--grid", action="append", required=True, metavar="SECTION.KEY=V1,V2,...",
                    help="values of one parameter (or start:stop:count); repeat for more")
     _add_parameter_options(p)
-    p.add_argument("--jobs", type=_whole_positive, help="worker processes (default: every core)")
+    _add_engine_options(p, out_required=False)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("montecarlo", help="a scenario over rigs drawn from parameter "
+                       "distributions: quantiles, P(stick-slip), figure, table")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--samples", required=True, type=_whole_positive, metavar="N",
+                   help="rigs drawn")
+    p.add_argument("--dist", required=True, metavar="FILE.yaml",
+                   help="the distributions (or a NAME of rig_core's config/distributions, "
+                        "e.g. rig_uncertainty)")
+    p.add_argument("--law", action="append", default=[], type=_law,
+                   metavar="NAME|LABEL:KEY=V[,KEY=V...]",
+                   help="a law to run on every drawn rig, e.g. pi or 'slow PI:controller.law="
+                        "pi,pi.k_p=5'; repeatable (default: the scenario's controller)")
+    p.add_argument("--seed", type=int, default=1, metavar="S",
+                   help="the draws' seed (default 1): the same seed, the same rigs")
+    _add_parameter_options(p)
+    _add_engine_options(p, out_required=True)
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(func=cmd_montecarlo)
+
+    p = sub.add_parser("map", help="a metric over two parameters: heat map with the "
+                       "stick-slip region outlined, and its table")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--x", required=True, metavar="SECTION.KEY=START:STOP:COUNT",
+                   help="the horizontal axis (or v1,v2,...)")
+    p.add_argument("--y", required=True, metavar="SECTION.KEY=START:STOP:COUNT",
+                   help="the vertical axis")
+    p.add_argument("--metric", default="vrf_percent",
+                   help="the cells' colour (default vrf_percent; any column of rigctl sweep)")
+    p.add_argument("--plot", metavar="FILE.png", type=_figure_path,
+                   help="the heat map (default OUT/map_METRIC.png)")
+    _add_parameter_options(p)
+    _add_engine_options(p, out_required=True)
+    p.add_argument("--json", action="store_true", help="print the map as one JSON object")
+    p.set_defaults(func=cmd_map)
 
     p = sub.add_parser("params", help="every parameter with its value, unit and source")
     p.add_argument("--scenario", default="fig3")
