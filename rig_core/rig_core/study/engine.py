@@ -19,6 +19,7 @@ start (or when it joins), not in the first task.
 
 import contextlib
 import logging
+import math
 import os
 import socket
 import time
@@ -28,14 +29,27 @@ from distributed.diagnostics.plugin import WorkerPlugin
 from rig_core import _jit
 from rig_core.boundary import UserError
 
-# How long to wait for a --scheduler to answer.
+# How long to wait for a --scheduler to answer, and then for its first worker.
 CONNECT_TIMEOUT_S = 10.0
+WORKER_WAIT_S = 60.0
 # A study's chunk: about this many runs at most (a few tenths of a second of work, so
 # that Dask's per-task cost, ~1 ms, stays far below 1 %), and at least about
 # CHUNKS_PER_STUDY chunks when the study is small, to keep every worker busy.
 MAX_CHUNK_RUNS = 100
 CHUNKS_PER_STUDY = 64
 PLUGIN_NAME = "rig_core-kernels"
+# The embedded cluster's settings (a running cluster keeps its own; README says how to
+# start one so): no statistical profiler (it samples the worker's stacks every 10 ms,
+# for a dashboard that is not started); the event-loop, system and memory monitors at
+# 1-5 s, not 20-500 ms (an idle worker used 17 ms of CPU a second, 3.6 so; a busy one
+# lost ~3 % of its CPU to its other threads, ~1.7 % so: bench/dask_scaling.py); and
+# every chunk handed to a worker up front (no scheduler round trip between one chunk
+# and the next; work stealing evens them out).
+EMBEDDED_CONFIG = {"distributed.worker.profile.enabled": False,
+                   "distributed.admin.tick.interval": "1s",
+                   "distributed.admin.system-monitor.interval": "5s",
+                   "distributed.worker.memory.monitor-interval": "1s",
+                   "distributed.scheduler.worker-saturation": math.inf}
 
 
 class SourceMismatch(UserError):
@@ -125,15 +139,27 @@ class Engine:
                 raise UserError(f"--scheduler {self.scheduler}: no Dask scheduler answered "
                                 f"there ({exc})") from None
         else:
+            import dask
             workers = self.workers or os.cpu_count() or 1
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=None, silence_logs=logging.ERROR)
+            with dask.config.set(EMBEDDED_CONFIG):
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                            processes=True, dashboard_address=None,
+                                            # a task's error comes back to the client,
+                                            # which says it: not the worker's log too
+                                            silence_logs=logging.CRITICAL)
             self.client = Client(self.cluster)
         try:
+            if self.scheduler:
+                self._wait_for_a_worker()
             # idempotent=False: a study on a running cluster replaces the previous
             # study's plugin, so each worker warms up for this study's rig
             self.client.register_plugin(KernelPlugin(_jit.SOURCE_DIGEST, self.warm_params),
                                         name=PLUGIN_NAME)
+        except ImportError as exc:  # (a worker started outside this project's environment)
+            self.__exit__(None, None, None)
+            raise UserError(f"--scheduler {self.scheduler}: a worker cannot import rig_core "
+                            f"({exc}): start the workers after `source scripts/env.sh` of "
+                            "this revision") from None
         except BaseException:
             self.__exit__(None, None, None)
             raise
@@ -149,6 +175,14 @@ class Engine:
                 self.cluster.close()
         self.client = self.cluster = None
         return False
+
+    def _wait_for_a_worker(self):
+        try:
+            self.client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+        except TimeoutError:
+            raise UserError(f"--scheduler {self.scheduler}: no worker joined it in "
+                            f"{WORKER_WAIT_S:g} s (start some: dask worker "
+                            f"{self.scheduler} --nthreads 1)") from None
 
     def worker_count(self):
         return len(self.client.scheduler_info(n_workers=-1)["workers"])

@@ -74,7 +74,12 @@ class GridJob:
 
     def run(self, r):
         overrides = self.overrides(r)
-        _, m = evaluate(self.scenario, self.params.replace(overrides))
+        try:
+            params = self.params.replace(overrides)
+        except ParameterError as exc:  # (a combination bad only as a whole)
+            where = ", ".join(f"{k}={v}" for k, v in overrides.items())
+            raise ParameterError(f"run {r} ({where}): {exc}") from None
+        _, m = evaluate(self.scenario, params)
         return {**overrides, **metric_row(m)}
 
     def definition(self):
