@@ -70,6 +70,7 @@ bench: setup
 	$(ENV) python bench/offline.py
 	$(ENV) python bench/graph.py
 	$(ENV) python bench/record.py
+	$(ENV) python bench/dask_scaling.py --runs 2000
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log
