@@ -59,6 +59,17 @@ def _whole_positive(text):
     return value
 
 
+def _seed(text):
+    """argparse type: a whole number >= 0 (numpy's SeedSequence takes no negative)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number >= 0")
+    return value
+
+
 def _add_parameter_options(parser):
     parser.add_argument("--params", action="append", default=[], metavar="FILE.yaml",
                         help="YAML parameter file (nested sections or a ROS 2 params file); "
@@ -632,7 +643,7 @@ def build_parser():
                    metavar="NAME|LABEL:KEY=V[,KEY=V...]",
                    help="a law to run on every drawn rig, e.g. pi or 'slow PI:controller.law="
                         "pi,pi.k_p=5'; repeatable (default: the scenario's controller)")
-    p.add_argument("--seed", type=int, default=1, metavar="S",
+    p.add_argument("--seed", type=_seed, default=1, metavar="S",
                    help="the draws' seed (default 1): the same seed, the same rigs")
     _add_parameter_options(p)
     _add_engine_options(p, out_required=True)
