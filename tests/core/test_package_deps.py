@@ -35,11 +35,15 @@ ROSDEP_KEYS = {
     "pytest": "python3-pytest",
 }
 # import name -> the PyPI package that rosdistro has no rosdep key for (there is no
-# python3-mcap, python3-nidaqmx or foxglove key; requirements.txt installs them).
+# python3-mcap, python3-nidaqmx, foxglove, dask, distributed or pyarrow key in
+# rosdistro's rosdep/python.yaml at 8468e88ccd; requirements.txt installs them).
 NO_ROSDEP_KEY = {
     "mcap": "mcap",
     "nidaqmx": "nidaqmx",
     "foxglove": "foxglove-sdk",
+    "dask": "dask",
+    "distributed": "distributed",
+    "pyarrow": "pyarrow",
 }
 NO_KEY_COMMENT = "no rosdep key:"
 
