@@ -17,9 +17,11 @@
   <exec_depend>mcap-ros2-support</exec_depend>      <!-- (pip: mcap-ros2-support) decoding bags -->
   <!-- no rosdep key: mcap (PyPI mcap; rosdistro has none): the bag reader and writer;
        requirements.txt installs it (mcap-ros2-support also pulls it in) -->
-  <!-- no rosdep key: dask, distributed (PyPI; rosdistro has none): the studies' engine
-       (rigctl sweep, montecarlo, map); pyarrow (PyPI): their Parquet tables (CSV without
-       it). requirements.txt pins them -->
+  <!-- no rosdep key: dask (PyPI; rosdistro has none): the studies' engine (rigctl sweep,
+       montecarlo, map); requirements.txt pins it -->
+  <!-- no rosdep key: distributed (PyPI; rosdistro has none): dask's cluster -->
+  <!-- no rosdep key: pyarrow (PyPI; rosdistro has none): the studies' Parquet tables
+       (CSV without it) -->
   <!-- where the ROS environment is there: the installed config files -->
   <exec_depend>ament_index_python</exec_depend>
 
