@@ -596,18 +596,17 @@ check=(ros2 run rig_core rigctl run-check "$run_dir" --time-mode "$mode" --plant
 [ -n "$bag" ] && [ -d "$bag" ] && check+=(--bag "$bag")
 [ $interrupted = 1 ] && check+=(--interrupted)
 for name in "${respawned[@]}"; do check+=(--respawned "$name"); done  # once per restart
-"${check[@]}"
-check_code=$?
+# ... and the metrics, merged with the plant's realtime statistics and the check's
+# result (one process for both: each costs ~0.4 s of start-up)
 if [ -f "$run_dir/metrics.json" ]; then
-  summary=(ros2 run rig_core rigctl summary "$run_dir/metrics.json")
-  for f in "$run_dir/$plant_node.report.json" "$run_dir/integrity.json"; do
-    [ -f "$f" ] && summary+=("$f")
-  done
-  [ $json = 1 ] && summary+=(--json)
-  "${summary[@]}"
+  check+=(--summary "$run_dir/metrics.json")
+  [ -f "$run_dir/$plant_node.report.json" ] && check+=("$run_dir/$plant_node.report.json")
+  [ $json = 1 ] && check+=(--json)
 else
   failed+=("rig_monitor wrote no metrics")
 fi
+"${check[@]}"
+check_code=$?
 [ -n "$viewer_failure" ] && failed+=("$viewer_failure")
 if [ ${#failed[@]} -gt 0 ]; then
   for f in "${failed[@]}"; do

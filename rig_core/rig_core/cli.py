@@ -557,14 +557,19 @@ def cmd_run_check(args):
             result["warnings"].append(f"the run's check is not in the bag's metadata: {exc}")
     for warning in result["warnings"]:
         print(f"run_rig.sh: warning: {warning}", file=sys.stderr)
-    if result["complete"]:
-        return 0
-    print("run_rig.sh: the run is NOT complete; its metrics are partial:", file=sys.stderr)
-    for problem in result["problems"]:
-        print(f"  - {problem}", file=sys.stderr)
-    if result["topics"]:
-        print(integrity.table(result), file=sys.stderr)
-    return integrity.EXIT_INCOMPLETE
+    code = 0
+    if not result["complete"]:
+        print("run_rig.sh: the run is NOT complete; its metrics are partial:", file=sys.stderr)
+        for problem in result["problems"]:
+            print(f"  - {problem}", file=sys.stderr)
+        if result["topics"]:
+            print(integrity.table(result), file=sys.stderr)
+        code = integrity.EXIT_INCOMPLETE
+    if args.summary:  # (run_rig.sh: the metrics, in the same process)
+        sys.stderr.flush()
+        cmd_summary(argparse.Namespace(files=[*args.summary, run_dir / "integrity.json"],
+                                       json=args.json))
+    return code
 
 
 def cmd_scenarios(args):
@@ -732,6 +737,10 @@ def build_parser():
                    "not of the rig's writes no report and is judged by its commands' readers")
     p.add_argument("--foreign-controller", action="store_true",
                    help="the controller was started as the user's (no report), whatever its name")
+    p.add_argument("--summary", nargs="+", metavar="FILE.json",
+                   help="then print these metrics files and the check's result, merged, as "
+                        "rigctl summary does")
+    p.add_argument("--json", action="store_true", help="with --summary: as one JSON object")
     p.set_defaults(func=cmd_run_check)
 
     p = sub.add_parser("scenarios", help="list the scenarios")

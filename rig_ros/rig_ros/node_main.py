@@ -44,8 +44,16 @@ STOP_TRACE_S = 10.0
 
 def main(node_class, name):
     """Initialise rclpy, build the node (a bad parameter exits 2 naming it), run it
-    (behind the user boundary: rig_core.boundary)."""
-    return boundary.run(name, _main, node_class, name)
+    (behind the user boundary: rig_core.boundary), and end the process.
+
+    The node has reported, flushed and shut rclpy down by then: what is left is the
+    interpreter's teardown (numba's and LLVM's modules), which cost each node about a
+    second of the run's end. So the process exits at once (os._exit, after flushing
+    its output)."""
+    code = boundary.run(name, _main, node_class, name)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0 if code is None else code if isinstance(code, int) else 1)
 
 
 def _main(node_class, name):
