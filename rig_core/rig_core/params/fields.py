@@ -102,6 +102,13 @@ def _number(key, raw, meta):
     return value
 
 
+def finite_number(key, raw, doc):
+    """``raw`` (a YAML value: 1e-5 may come as a string) as a finite float, or the
+    ParameterError naming it and saying what it is (``doc``), for files that are not a
+    configuration's (a study's distributions)."""
+    return _number(key, raw, {"unit": NO_UNIT, "doc": doc})
+
+
 def _intervals(key, raw, meta):
     """[[on, off], ...] or a flat [on1, off1, on2, off2, ...] (ROS parameters are flat);
     off may be .inf or null: on until the end of the run."""

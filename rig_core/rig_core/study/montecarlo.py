@@ -39,6 +39,7 @@ import numpy as np
 
 from rig_core import params as rig_params
 from rig_core.params import ParameterError
+from rig_core.params import fields
 from rig_core.params.fields import NUMBER
 from rig_core.study.simulate import evaluate
 from rig_core.study.store import BOOL, FLOAT, INT, TEXT
@@ -107,15 +108,7 @@ def dist_path(text):
 
 
 def _number(where, raw):
-    value = raw
-    if isinstance(value, str):
-        try:
-            value = float(value)  # YAML 1.1 reads 1e-5 (no dot) as a string
-        except ValueError:
-            pass
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(f"{where} = {raw!r}: must be a finite number")
-    return float(value)
+    return fields.finite_number(where, raw, "a distribution's parameter")
 
 
 def load_distributions(path):
