@@ -40,7 +40,7 @@ from std_srvs.srv import Trigger
 from rig_core.bag import BagError, BagWriter, TopicInfo
 from rig_core.boundary import user_boundary
 from rig_core.integrity import stamp_runs
-from rig_core.topics import CLOCK, RECORDER_NODE
+from rig_core.topics import CLOCK, EVENT_TOPICS, RECORDER_NODE
 from rig_ros import contract
 from rig_ros.diagnostics import Diagnostics
 from rig_ros.inbox import Inbox
@@ -326,7 +326,7 @@ class Recorder(Node):
         self.before_clock = 0
         self.warned = set()       # topics said once why they are not recorded
         self.order = (StampOrder(STAMP_ORDER_WINDOW_NS, {
-            t for t in self.topics or () if self.stamped(t)}) if args.log_time == "stamp"
+            t for t in self.topics or () if self.stamped(t) and not self.event(t)}) if args.log_time == "stamp"
             else None)
         self.discovery_period_s = args.polling_interval / 1000
         self.next_discovery = 0.0
@@ -354,6 +354,10 @@ class Recorder(Node):
         values = {"bag": self.args.output, "unflushed_messages": self.writer.unflushed,
                   **{f"recorded {t.name}": t.message_count for t in self.writer.topics.values()}}
         return "ok", "paused" if self.paused else "recording", values
+
+    def event(self, topic):
+        """Is ``topic`` one of the rig's event topics (now and then, not every sample)?"""
+        return self.inbox.contract_name(topic) in EVENT_TOPICS
 
     def stamped(self, topic):
         """Does a message of ``topic`` carry a sample instant? (the rig's topics and its
@@ -463,7 +467,8 @@ class Recorder(Node):
             if self.order is not None or self.clock_started:
                 stamps.add(stamp)
         if self.order is not None:
-            self.order.add(topic, data, stamp if self.stamped(topic) else None)
+            self.order.add(topic, data, stamp if self.stamped(topic) else None,
+                           wait=not self.event(topic))
             for message in self.order.ready():
                 self.writer.write(*message)
             return

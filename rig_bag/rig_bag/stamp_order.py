@@ -13,6 +13,10 @@ named up front (``topics``): a topic whose first messages come late (its first
 heartbeat-paced repair, ~0.1 s of wall time, is seconds of sim time at the lockstep
 rate) holds the others from the start. A message older than what was already written
 is written anyway and counted (``late``).
+
+An event topic (``wait=False``: the controller's parameter changes, one now and then)
+is logged at its stamp and written in order too, but never waited for: a topic that
+is silent for most of a run would otherwise hold every other until the window.
 """
 
 import heapq
@@ -29,13 +33,15 @@ class StampOrder:
         self.written_ns = None  # log time of the last message written
         self.late = 0           # written behind an already written one
 
-    def add(self, topic, data, stamp_ns):
-        """Hold a message; stamp_ns its sim time stamp, None if it has none."""
+    def add(self, topic, data, stamp_ns, wait=True):
+        """Hold a message; stamp_ns its sim time stamp, None if it has none; ``wait``:
+        its topic comes at every sample, so the others wait for it (not an event's)."""
         if stamp_ns is None:
             log_ns = self.newest_ns
         else:
             log_ns = stamp_ns
-            self.latest[topic] = max(self.latest.get(topic, stamp_ns), stamp_ns)
+            if wait:
+                self.latest[topic] = max(self.latest.get(topic, stamp_ns), stamp_ns)
             self.newest_ns = max(self.newest_ns, stamp_ns)
         publish_ns = log_ns if stamp_ns is None else stamp_ns
         heapq.heappush(self.held, (log_ns, self.arrivals, topic, data, publish_ns))

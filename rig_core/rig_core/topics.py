@@ -49,6 +49,9 @@ RIG_TOPICS = (ENCODERS, BIT_LOAD, TORQUE_COMMAND, MOTOR_TORQUE, CONTROLLER_STATE
 # Topics whose messages carry a sample instant (header.stamp; /clock its clock): the
 # run's check (rig_core.integrity) compares the stamps each node sent and received.
 STAMPED_TOPICS = frozenset({*RIG_TOPICS, CLOCK, PARAMETER_CHANGES})
+# Stamped topics with a message now and then, not at every sample: nothing waits for them
+# (rig_bag record --log-time stamp writes them in order without holding the rest).
+EVENT_TOPICS = frozenset({PARAMETER_CHANGES})
 # What the live view (rig_live_view) serves: every topic of a run.
 LIVE_TOPICS = (*RIG_TOPICS, CLOCK, DIAGNOSTICS, PARAMETER_CHANGES)
 

@@ -94,6 +94,16 @@ def test_stamp_order_holds_a_message_until_every_topic_came_as_far():
     assert list(order.ready()) == []
     order.add("b", b"b0", 0)
     assert [m[1] for m in order.ready()] == [b"b0"]
+    # an event (a parameter change) is written in its place but holds nobody: before,
+    # the silent /rig/parameter_changes held every topic for the 30 s window, and a
+    # 200 s fig9 bag got 343-3388 messages out of order (make demo failed)
+    order = StampOrder(window_ns=100, topics=("a",))
+    order.add("e", b"change", 15, wait=False)
+    order.add("a", b"a1", 10)
+    order.add("a", b"a2", 20)
+    assert [m[1] for m in order.ready()] == [b"a1", b"change", b"a2"]
+    order.add("a", b"a3", 30)
+    assert [m[1] for m in order.ready()] == [b"a3"] and order.late == 0
 
 
 def test_rosbags_reads_every_message_with_types_and_qos(recorded):
