@@ -155,12 +155,22 @@ def contract_name(resolved, namespace):
     return resolved
 
 
+def split_namespace(name, contract_topics):
+    """(namespace, contract topic) of a resolved topic name that is one of
+    ``contract_topics`` in some namespace (/rig2/rig/encoders: ("/rig2", ENCODERS)),
+    else None."""
+    for topic in contract_topics:
+        if name.endswith(topic):
+            return name[:-len(topic)] or ROOT_NAMESPACE, topic
+    return None
+
+
 def bag_namespace(topic_names):
     """The namespace of the rig whose topics a bag holds: "/" for /rig/encoders,
     "/rig2" for /rig2/rig/encoders; None if it holds none of the rig's topics.
     Raises ValueError if it holds two rigs' (name the one to read)."""
-    found = sorted({name[:-len(suffix)] or ROOT_NAMESPACE for name in topic_names
-                    for suffix in (ENCODERS, TORQUE_COMMAND) if name.endswith(suffix)})
+    found = sorted({split[0] for split in (split_namespace(name, (ENCODERS, TORQUE_COMMAND))
+                                           for name in topic_names) if split})
     if len(found) > 1:
         raise ValueError("it holds the topics of " + str(len(found)) + " rigs (namespaces "
                          + ", ".join(found) + "): record one rig per bag")

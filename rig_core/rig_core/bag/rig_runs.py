@@ -7,7 +7,7 @@ topics is refused (which one?)."""
 from rig_core.bag.layout import BagError, ContentProblem
 from rig_core.bag.reader import Decoders, check_damage, iter_raw
 from rig_core.topics import (BIT_ESTIMATE, BIT_LOAD, ENCODERS, MOTOR_TORQUE, PARAMETER_CHANGES,
-                             RIG_TOPICS, ROOT_NAMESPACE, TORQUE_COMMAND, TYPES)
+                             RIG_TOPICS, TORQUE_COMMAND, TYPES, split_namespace)
 
 RIG_TOPIC_TYPES = {topic: TYPES[topic] for topic in RIG_TOPICS}
 # /rig/controller_state: its first three positions are the law's internals (named by
@@ -54,24 +54,24 @@ def _rig_fields(topic, msg):
 
 
 class _RigNamespace:
-    """The rig topics of a bag, in whatever namespace it was recorded: the first rig
-    topic met sets it."""
+    """The rig's topics (``topics``, contract names) in a bag, in whatever namespace it
+    was recorded: the first of them met sets it; one in another namespace is refused."""
 
-    def __init__(self, path):
-        self.path, self.namespace, self.known = path, None, {}
+    def __init__(self, path, topics=RIG_TOPICS):
+        self.path, self.topics, self.namespace, self.known = path, topics, None, {}
 
     def contract_topic(self, name):
         """The contract's name of a bag topic of the rig, None for any other."""
         if name not in self.known:
             self.known[name] = None
-            for topic in RIG_TOPICS:
-                if name == topic or name.endswith(topic):
-                    namespace = name[:-len(topic)] or ROOT_NAMESPACE
-                    if self.namespace not in (None, namespace):
-                        raise BagError(f"{self.path}: it holds the topics of two rigs ("
-                                       f"namespaces {self.namespace} and {namespace}): record "
-                                       "one rig per bag")
-                    self.namespace, self.known[name] = namespace, topic
+            split = split_namespace(name, self.topics)
+            if split:
+                namespace, topic = split
+                if self.namespace not in (None, namespace):
+                    raise BagError(f"{self.path}: it holds the topics of two rigs ("
+                                   f"namespaces {self.namespace} and {namespace}): record "
+                                   "one rig per bag")
+                self.namespace, self.known[name] = namespace, topic
         return self.known[name]
 
 
@@ -132,10 +132,9 @@ def parameter_changes(path):
     first encoder sample (the sample they apply from); NaN -> None (the rule)."""
     import math
     first, changes, decoders = None, [], Decoders()
-    rig = _RigNamespace(path)
+    rig = _RigNamespace(path, (ENCODERS, PARAMETER_CHANGES))
     for raw in iter_raw(path):
-        topic = rig.contract_topic(raw.topic) if raw.topic.endswith(ENCODERS) else (
-            PARAMETER_CHANGES if raw.topic.endswith(PARAMETER_CHANGES) else None)
+        topic = rig.contract_topic(raw.topic)
         if topic is None:
             continue
         msg = decoders.decode(raw.schema, "cdr", raw.data)
