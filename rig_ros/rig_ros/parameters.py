@@ -188,6 +188,7 @@ class LiveParameters:
 
     def __init__(self, node, params, live):
         self.node, self.params, self.live = node, params, set(live)
+        self.checked = {}, params  # (the last set check() passed, and the params with it)
         node.add_pre_set_parameters_callback(self.as_doubles)
         node.add_on_set_parameters_callback(self.check)
         node.add_post_set_parameters_callback(self.accepted)
@@ -204,8 +205,9 @@ class LiveParameters:
                 if p.name in self.live}
 
     def check(self, parameters):
-        try:
-            self.params.replace(self._changes(parameters))
+        changes = self._changes(parameters)
+        try:  # (kept for accepted(), which rclpy calls next with the same list)
+            self.checked = changes, self.params.replace(changes)
         except rig_params.ParameterError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -213,7 +215,8 @@ class LiveParameters:
     def accepted(self, parameters):
         changes = self._changes(parameters)
         if changes:
-            self.params = self.params.replace(changes)
+            checked, params = self.checked
+            self.params = params if checked == changes else self.params.replace(changes)
             self.node.on_live_change(changes, self.params)
 
 
