@@ -174,3 +174,17 @@ def assert_same_samples(graph, reference, tolerance=1e-9):
     for column in COMPARED:
         difference = np.max(np.abs(graph[column] - reference[column]))
         assert difference <= tolerance, f"{column} differs by {difference}"
+
+
+def assert_whole_or_late_by(run, code, most, first_sample=None):
+    """A realtime run exited ``code``: 0, or 3 with the run's check naming nothing but at
+    most ``most`` commands late at the converter (a host stall; with ``first_sample``:
+    the first of them that sample)."""
+    if code != 3:
+        assert code == 0, run.stderr
+        return
+    problems = [line for line in run.stderr.splitlines() if line.startswith("  - ")]
+    first = "" if first_sample is None else f" (the first: sample {first_sample} ("
+    assert len(problems) == 1 and "command(s) after the sample interval they were for" \
+        f"{first}" in problems[0], run.stderr
+    assert int(problems[0].split(" got ")[1].split()[0]) <= most, problems[0]

@@ -6,7 +6,7 @@ import subprocess
 
 import numpy as np
 
-from graph_helpers import COMPARED, offline, run_rig, start_rig
+from graph_helpers import COMPARED, assert_whole_or_late_by, offline, run_rig, start_rig
 from helpers import ROOT
 from rig_core.bag import topic_table
 
@@ -46,14 +46,9 @@ def test_realtime_fig8a_on_the_bridge_matches_lockstep(tmp_path, ros_env):
     args = ("--scenario", "fig8a", "--duration", "30", "--set", SMC_ON_AT_10_S)
     run = start_rig(tmp_path, ros_env, *args, "--plant", "daq", "--realtime")
     code = run.wait(timeout=200)
-    if code == 3:  # partial: a host stall made a few commands late (1 of 3000 in a CI-like
-        # run here); the run's check names them, and that is all it may name
-        problems = [line for line in run.stderr.splitlines() if line.startswith("  - ")]
-        assert len(problems) == 1 and "command(s) after the sample interval" in problems[0], \
-            run.stderr
-        assert int(problems[0].split(" got ")[1].split()[0]) <= 30, problems[0]
-    else:
-        assert code == 0, run.stderr
+    # (a host stall may make a few commands late: 1 of 3000 in a CI-like run here; the
+    # run's check names them, and that is all it may name)
+    assert_whole_or_late_by(run, code, 30)
     m = run.metrics
     reference, lockstep = offline(tmp_path, *args[1:])
     amplitude = {name: np.ptp(samples["omega_b_rad_s"][samples["time_s"] >= 25.0])

@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_srvs.srv import SetBool
 
-from graph_helpers import offline, start_rig
+from graph_helpers import assert_whole_or_late_by, offline, start_rig
 from rig_core.bag.rig_runs import parameter_changes
 
 ON_FROM_START = "controller.on_intervals_s=[[0, .inf]]"
@@ -52,14 +52,7 @@ def test_realtime_runs_on_schedule_at_100_hz_and_takes_a_set_point_mid_run(tmp_p
     took_s = time.monotonic() - started
     report = json.loads((run.out_dir / "smc_controller_node.report.json").read_text())
     [[k, _, changes]] = report["parameter_changes"]
-    if code == 3:  # partial: only the commands late at the set, each named
-        problems = [line for line in run.stderr.splitlines() if line.startswith("  - ")]
-        assert len(problems) == 1 and "command(s) after the sample interval they were for " \
-            f"(the first: sample {k} (" in problems[0], run.stderr
-        late = int(problems[0].split(" got ")[1].split()[0])
-        assert late <= 20, problems[0]
-    else:
-        assert code == 0, run.stderr
+    assert_whole_or_late_by(run, code, 20, first_sample=k)  # (only at the set, named)
     m = run.metrics
     # A broken realtime loop is late at nearly every sample; a VM hiccup once held the
     # (real-time priority) simulator for ~0.2 s, i.e. 20 samples. Allow 5 %.
