@@ -13,6 +13,8 @@ rig_sim_node:
     observer_settle_s: 1.0     # realtime: wall s between the last reader matched and the first
                                # sample, so that the observers' best-effort readers have matched
                                # every writer too (they drop what a writer they do not know sends)
+    last_torque_grace_s: 0.5   # realtime: wall s to wait after the last step for its torque if
+                               # it was late (received then, it counts late, not missing)
     patience_s: 2.0            # lockstep: wall s without a sample's torque before saying so
     max_lead_samples: 50       # lockstep: how far (samples) we may run ahead of the controller:
                                # at most max_lead_samples + 1 samples are out unanswered

@@ -287,8 +287,19 @@ class RigSimNode(Node):
             self.stamp = start_ns + k * self.h_ns
             self.publish_sample(self.stamp)
             self.diagnostics.tick()
+        self.take_last_late_torque(start_ns + (n - 2) * self.h_ns)
         self.timing(late_ticks, late_torques, self.samples_run)
         return 0
+
+    def take_last_late_torque(self, due):
+        """A torque late for the last step is still the run's: wait for it (at most
+        last_torque_grace_s), so that the check counts it late, as any other late torque,
+        and not missing (it came 5-50 ms after the end on a loaded host)."""
+        if self.samples_run < self.params.n_samples or due <= self.newest_torque:
+            return
+        grace_end = time.monotonic() + self.settings["last_torque_grace_s"]
+        self.inbox.spin_until(lambda: due <= self.newest_torque or time.monotonic() >= grace_end,
+                              deadline=grace_end)
 
     def report(self):
         """What run_rig.sh's check reads (with the inbox's counts): the samples run."""
