@@ -58,8 +58,16 @@ demo: setup
 	@echo "== metrics of the recorded run (rigctl metrics bags/demo)"
 	@$(ENV) rigctl metrics bags/demo
 
+# The tests that start no node graph first, on two pytest-xdist workers (each is
+# CPU-bound and alone: the machine's two cores halve their time); then the graph's,
+# one at a time, as realtime runs must be. A new test file lands in the second group
+# unless it is named here.
+PARALLEL_TESTS = tests/core tests/study tests/bag/test_bag_damage.py \
+  tests/bag/test_ros2bag_cli.py tests/daq/test_nidaqmx_backend.py
+
 test: setup
-	$(ENV) python -m pytest
+	$(ENV) python -m pytest -n 2 $(PARALLEL_TESTS)
+	$(ENV) python -m pytest $(PARALLEL_TESTS:%=--ignore=%)
 
 # Every scenario offline: the paper's figures and tables into bags/reproduce/.
 reproduce: setup

@@ -564,6 +564,14 @@ while alive "$plant_node"; do
   fi
   sleep 0.2
 done
+# The plant's exit now: a plant that failed ends a run that the observers will never
+# see whole (nothing below waits for them to catch up).
+if [ -n "${pid[$plant_node]:-}" ] && ! alive "$plant_node"; then
+  wait "${pid[$plant_node]}"
+  code=$?
+  pid[$plant_node]=""
+  [ "$code" = 0 ] || [ "$code" = 130 ] || failed+=("$plant_node (exit $code)")
+fi
 # A controller of the user's own does not wait, when stopped, until its readers have
 # acknowledged what it sent (ours do): in lockstep give the observers time to catch
 # up first. rig_monitor stops by itself once it has every sample, command and torque

@@ -10,7 +10,7 @@ from graph_helpers import COMPARED, assert_whole_or_late_by, offline, run_rig, s
 from helpers import ROOT
 from rig_core.bag import topic_table
 
-SMC_ON_AT_10_S = "controller.on_intervals_s=[[10, .inf]]"
+SMC_ON_AT_5_S = "controller.on_intervals_s=[[5, .inf]]"
 METRICS = ("amplitude_rad_s", "mean_bit_velocity_rad_s", "stuck_fraction", "vrf_percent",
            "final_bit_velocity_rad_s", "final_motor_torque_nm", "peak_motor_torque_nm")
 
@@ -41,9 +41,10 @@ def test_lockstep_fig8a_on_the_bridge_gives_the_simulators_samples(tmp_path, ros
 
 
 def test_realtime_fig8a_on_the_bridge_matches_lockstep(tmp_path, ros_env):
-    # fig8a's SMC switched on at 10 s, not 30, and 30 s in all (60 s before: the same
-    # check, twice the suite's time); its limit cycle is measured over the last 5 s
-    args = ("--scenario", "fig8a", "--duration", "30", "--set", SMC_ON_AT_10_S)
+    # fig8a's SMC switched on at 5 s, not 30, and 18 s in all (60 s before: the same
+    # check, three times the suite's time); its limit cycle (settled from ~12 s offline,
+    # 2.79-2.83 rad/s per 3 s window) is measured over the last 5 s
+    args = ("--scenario", "fig8a", "--duration", "18", "--set", SMC_ON_AT_5_S)
     run = start_rig(tmp_path, ros_env, *args, "--plant", "daq", "--realtime")
     code = run.wait(timeout=200)
     # (a host stall may make a few commands late: 1 of 3000 in a CI-like run here; the
@@ -51,11 +52,11 @@ def test_realtime_fig8a_on_the_bridge_matches_lockstep(tmp_path, ros_env):
     assert_whole_or_late_by(run, code, 30)
     m = run.metrics
     reference, lockstep = offline(tmp_path, *args[1:])
-    amplitude = {name: np.ptp(samples["omega_b_rad_s"][samples["time_s"] >= 25.0])
+    amplitude = {name: np.ptp(samples["omega_b_rad_s"][samples["time_s"] >= 13.0])
                  for name, samples in (("realtime", run.samples), ("lockstep", reference))}
-    print(f"\nrealtime fig8a on the bridge: amplitude over 25-30 s {amplitude['realtime']:.3f} "
+    print(f"\nrealtime fig8a on the bridge: amplitude over 13-18 s {amplitude['realtime']:.3f} "
           f"rad/s (lockstep {amplitude['lockstep']:.3f}), late commands {m['late_commands']}")
-    assert m["samples_received"] == m["samples_expected"] == 3001
+    assert m["samples_received"] == m["samples_expected"] == 1801
     assert np.allclose(np.diff(run.samples["time_s"]), 0.01, atol=1e-9)  # no sample skipped
     # the realtime test's tolerance, on the stuck fraction; and the amplitude within 5
     # points of the VRF (5 % of the uncontrolled amplitude)
