@@ -112,17 +112,28 @@ order=()
 trap 'interrupted=1' INT TERM
 trap 'stop' EXIT
 alive() { [ -n "${pid[$1]:-}" ] && kill -0 "${pid[$1]}" 2>/dev/null; }
-stop_group() {  # SIGINT the named processes' groups, then SIGKILL what ignores it
+# As ros2 launch stops a process: SIGINT, SIGTERM if it is still there SIGTERM_AFTER_S
+# later, SIGKILL at SIGKILL_AFTER_S. (A plain rclpy node sometimes sleeps on in
+# rcl_wait after its SIGINT: 1 run in ~13 here beside a busy loop; our nodes take
+# SIGTERM as SIGINT, and their lockstep flush stays under SIGKILL_AFTER_S.)
+SIGTERM_AFTER_S=5 SIGKILL_AFTER_S=15
+stop_group() {  # stop the named processes' groups (SIGINT, SIGTERM, SIGKILL)
   local name t any
   for name in "$@"; do alive "$name" && kill -INT -- "-${pid[$name]}" 2>/dev/null; done
-  for t in $(seq 150); do
+  for t in $(seq $((SIGKILL_AFTER_S * 10))); do
     any=0
     for name in "$@"; do alive "$name" && any=1; done
     [ $any = 0 ] && return
+    if [ "$t" = $((SIGTERM_AFTER_S * 10)) ]; then
+      for name in "$@"; do
+        alive "$name" && { echo "run_rig.sh: still running ${SIGTERM_AFTER_S} s after SIGINT;" \
+          "sending SIGTERM" >>"$run_dir/$name.log"; kill -TERM -- "-${pid[$name]}" 2>/dev/null; }
+      done
+    fi
     sleep 0.1
   done
   for name in "$@"; do
-    alive "$name" && { echo "run_rig.sh: $name ignored SIGINT; killing it" >&2; kill -KILL -- "-${pid[$name]}" 2>/dev/null; }
+    alive "$name" && { echo "run_rig.sh: $name ignored SIGINT and SIGTERM; killing it" >&2; kill -KILL -- "-${pid[$name]}" 2>/dev/null; }
   done
 }
 stop() {  # writers before their readers: plant, controller, converter, then the observers

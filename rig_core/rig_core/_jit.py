@@ -6,8 +6,11 @@ install); with ``RIG_CORE_NO_JIT=1`` or without numba the very same functions ru
 Python, which is slow but handy for debugging and coverage.
 """
 
+import functools
 import hashlib
 import os
+import sys
+import threading
 from pathlib import Path
 
 
@@ -36,21 +39,89 @@ os.environ["NUMBA_CACHE_DIR"] = _cache_dir()
 
 JIT_DISABLED_BY_ENV = os.environ.get("RIG_CORE_NO_JIT", "") not in ("", "0")
 
-try:
-    if JIT_DISABLED_BY_ENV:
-        raise ImportError("disabled by RIG_CORE_NO_JIT")
-    import numba as _numba
-except ImportError:  # pragma: no cover - exercised only without numba
-    _numba = None
+# numba is imported at the first use of a kernel, not with the modules that declare
+# them: a process that only validates parameters or checks a run (rigctl params,
+# rigctl run-check, rig_monitor) never pays its ~0.25 s import.
+_numba = None
+_loaded = False
+_waiting = []  # kernels declared before numba was loaded
+_loading = threading.RLock()  # (a node's service thread may be the first to use one)
 
-JIT_ENABLED = _numba is not None
+
+def _load_numba():
+    """Import numba (once) and turn every kernel declared so far into a numba
+    dispatcher, also where modules hold it by name: numba finds a kernel's callees in
+    its module's globals when it compiles, and they must be dispatchers by then."""
+    with _loading:
+        return _numba if _loaded else _load_numba_now()
+
+
+def _load_numba_now():
+    global _numba, _loaded
+    if not JIT_DISABLED_BY_ENV:
+        try:
+            import numba
+            _numba = numba
+        except ImportError:  # pragma: no cover - exercised only without numba
+            _numba = None
+    for kernel in _waiting:
+        kernel.compiled = kernel.py_func if _numba is None else _compile(kernel.py_func)
+    # every module holding a kernel by name (its own, and those that imported it)
+    for module in list(sys.modules.values()):
+        names = getattr(module, "__dict__", None)
+        if not isinstance(names, dict):
+            continue
+        for name, value in list(names.items()):
+            if type(value) is Kernel:
+                names[name] = value.compiled
+    _waiting.clear()
+    _loaded = True
+    return _numba
+
+
+def _compile(function):
+    return _numba.njit(cache=True, nogil=True)(function)
+
+
+class Kernel:
+    """A kernel whose module was imported before numba was: the first call (or a
+    look at what numba knows of it) loads numba and compiles every kernel."""
+
+    def __init__(self, function):
+        functools.update_wrapper(self, function)
+        self.py_func = function
+        self.compiled = None
+        _waiting.append(self)
+
+    def __call__(self, *args, **kwargs):
+        return compiled(self)(*args, **kwargs)
+
+    def __getattr__(self, name):  # (the dispatcher's own: overloads, typeof_pyval, ...)
+        if name in ("py_func", "compiled") or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(compiled(self), name)
+
+
+def compiled(kernel):
+    """The kernel as it runs: numba's dispatcher (or, without numba, the function)."""
+    if type(kernel) is Kernel:
+        if kernel.compiled is None:
+            _load_numba()
+        return kernel.compiled
+    return kernel
+
+
+def jit_enabled():
+    """True when the kernels run compiled (numba installed and not disabled)."""
+    return _load_numba() is not None
 
 
 def njit(function):
-    """Compile ``function`` with numba (nopython, cached) when available."""
-    if _numba is None:
-        return function
-    return _numba.njit(cache=True, nogil=True)(function)
+    """Compile ``function`` with numba (nopython, cached) when available: at once if
+    numba is loaded, else at the first use of any kernel."""
+    if _loaded:
+        return function if _numba is None else _compile(function)
+    return Kernel(function)
 
 
 def direct(kernel, *args):
@@ -61,7 +132,8 @@ def direct(kernel, *args):
     once per sample (control_step 9 us, 3.6 us direct; plant_step 3.1, 1.7). The very
     same machine code runs; the caller must pass arguments of those same types.
     Without numba: the function itself."""
-    if _numba is None or not isinstance(kernel, _numba.core.dispatcher.Dispatcher):
+    kernel = compiled(kernel)
+    if _load_numba() is None or not isinstance(kernel, _numba.core.dispatcher.Dispatcher):
         return kernel
     kernel(*args)
     overload = kernel.overloads.get(tuple(kernel.typeof_pyval(a) for a in args))
