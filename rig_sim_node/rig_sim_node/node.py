@@ -78,6 +78,7 @@ class RigSimNode(Node):
         self.start_ns = None     # realtime: the first sample's stamp
         self.samples_run = 0     # samples published (each once)
         self.stats = {}          # realtime: timing statistics
+        self.last_torque_wait_ms = 0.0  # realtime: how long the run waited for its last torque
         self.failure = None      # why the run ended early (for the run's check), or None
 
     def status(self):
@@ -297,9 +298,11 @@ class RigSimNode(Node):
         and not missing (it came 5-50 ms after the end on a loaded host)."""
         if self.samples_run < self.params.n_samples or due <= self.newest_torque:
             return
-        grace_end = time.monotonic() + self.settings["last_torque_grace_s"]
+        started = time.monotonic()
+        grace_end = started + self.settings["last_torque_grace_s"]
         self.inbox.spin_until(lambda: due <= self.newest_torque or time.monotonic() >= grace_end,
                               deadline=grace_end)
+        self.last_torque_wait_ms = (time.monotonic() - started) * 1e3
 
     def report(self):
         """What run_rig.sh's check reads (with the inbox's counts): the samples run."""
@@ -318,7 +321,8 @@ class RigSimNode(Node):
                  "latency_p50_ms": float(np.percentile(latency_ms, 50)) if latency_ms.size else None,
                  "latency_p99_ms": float(np.percentile(latency_ms, 99)) if latency_ms.size else None,
                  "latency_max_ms": float(latency_ms.max()) if latency_ms.size else None,
-                 "rejected_torques": self.rejections.total}
+                 "rejected_torques": self.rejections.total,
+                 "last_torque_wait_ms": self.last_torque_wait_ms}
         self.get_logger().info("realtime run done: " + json.dumps(stats))
         self.stats = stats
 

@@ -98,6 +98,26 @@ def test_an_observer_frozen_3_s_in_realtime_costs_the_loop_nothing(tmp_path, ros
         assert "recorder is missing" in read_metadata(bag)["custom_data"]["run_integrity"]
 
 
+def test_a_converter_frozen_across_the_end_of_a_realtime_run_loses_no_torque(tmp_path,
+                                                                             ros_env):
+    """CI, before: 'rig_sim_node is missing 1 of 960 motor torques (first at 9.99 s)', a
+    torque late for the last step (a host stall) taken for lost: the simulator had ended.
+    Now it waits for that torque (last_torque_grace_s, 0.5 s): late, not missing."""
+    duration_s, freeze_s = 3.0, 0.3
+    run = start_rig(tmp_path, ros_env, "--scenario", "fig3", "--realtime", "--duration",
+                    str(duration_s))
+    wait_until_running(run, "realtime")
+    # the run's first sample is stamped (ROS time = wall time) when it logs this line
+    started = float(re.search(r"\[(\d+\.\d+)\] \[rig_sim_node\]: realtime run:",
+                              run.log("rig_sim_node"))[1])
+    time.sleep(max(0.0, started + duration_s - freeze_s / 2 - time.time()))
+    run.freeze("actuator_node", freeze_s)  # from 0.15 s before the last sample to after
+    assert run.wait() == 0, run.stderr
+    m = run.metrics
+    assert m["late_torques"] >= 1 and m["last_torque_wait_ms"] > 0.0, m  # it came late
+    assert m["samples_received"] == m["samples_expected"] == 301
+
+
 def test_a_monitor_frozen_4_s_in_lockstep_delays_the_run_and_loses_nothing(tmp_path, ros_env):
     """Before: 1515-2534 samples never reached the monitor and the run hung."""
     # 300 s simulated: a lockstep fig8a of 60 s is over in ~1.2 s at RTF 50
