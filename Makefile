@@ -58,16 +58,13 @@ demo: setup
 	@echo "== metrics of the recorded run (rigctl metrics bags/demo)"
 	@$(ENV) rigctl metrics bags/demo
 
-# The tests that start no node graph first, on two pytest-xdist workers (each is
-# CPU-bound and alone: the machine's two cores halve their time); then the graph's,
-# one at a time, as realtime runs must be. A new test file lands in the second group
-# unless it is named here.
-PARALLEL_TESTS = tests/core tests/study tests/bag/test_bag_damage.py \
-  tests/bag/test_ros2bag_cli.py tests/daq/test_nidaqmx_backend.py
-
+# Every test but the serial ones first, on two pytest-xdist workers (lockstep runs are
+# lossless however busy the machine, and much of a graph test is waiting: a frozen node,
+# a timeout, a node's start); then the serial ones (realtime runs, busy loops: see
+# tests/conftest.py), one at a time with the machine to themselves.
 test: setup
-	$(ENV) python -m pytest -n 2 $(PARALLEL_TESTS)
-	$(ENV) python -m pytest $(PARALLEL_TESTS:%=--ignore=%)
+	$(ENV) python -m pytest -n 2 --dist worksteal -m "not serial"
+	$(ENV) python -m pytest -m serial
 
 # Every scenario offline: the paper's figures and tables into bags/reproduce/.
 reproduce: setup

@@ -1,5 +1,6 @@
 """Shared fixtures. `make test` runs pytest inside scripts/env.sh's environment."""
 
+import inspect
 import os
 import sys
 from pathlib import Path
@@ -32,3 +33,23 @@ def ros_env(monkeypatch):
     monkeypatch.setenv("ROS_DOMAIN_ID", domain)
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     return dict(os.environ)
+
+
+# Tests that must have the machine to themselves (make test runs them after the rest,
+# one at a time; the rest on two pytest-xdist workers): realtime runs (their schedule
+# and latencies are what they check), busy-loop runs, the realtime bridge, and runs
+# that pick their own ROS domain (another worker's test may hold its domain unlocked
+# while its run starts). Found by the test's source, so a new realtime test is serial
+# without anyone remembering to mark it; @pytest.mark.serial marks one by hand.
+SERIAL_WORDS = ("realtime", "two_busy_loops", '!= "ROS_DOMAIN_ID"')
+SERIAL_MODULES = ("test_bridge_node.py",)
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        function = getattr(item, "function", None)
+        source = inspect.getsource(function) if function is not None else ""
+        graph = "ros_env" in getattr(item, "fixturenames", ())
+        if item.path.name in SERIAL_MODULES or (
+                graph and any(word in source for word in SERIAL_WORDS)):
+            item.add_marker(pytest.mark.serial)

@@ -17,12 +17,17 @@ LOG_TAIL_LINES = 12
 
 
 def new_domain_id():
-    """1..100 (larger ids reach Linux's ephemeral ports), distinct within a session and
-    not held by a run_rig.sh on this host at the time (its lock per id), which would
+    """1..100 (larger ids reach Linux's ephemeral ports), distinct within a session (and
+    between pytest-xdist's workers) and not held by a run_rig.sh on this host at the time (its lock per id), which would
     refuse it."""
     lock_dir = os.environ.get("RIG_DOMAIN_LOCK_DIR", "/tmp/rig_ros_domains")
-    for _ in range(100):
-        domain = 1 + (os.getpid() * 7 + next(_domains)) % 100
+    # pytest-xdist's workers (make test) each take their own residue class of the ids,
+    # so that two tests running at once never pick the same one
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    mine = [d for d in range(1, 101) if (d - 1) % workers == int(worker[2:]) % workers]
+    for _ in range(len(mine)):
+        domain = mine[(os.getpid() * 7 + next(_domains)) % len(mine)]
         try:
             with open(os.path.join(lock_dir, f"{domain}.lock"), "a") as lock:
                 fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
