@@ -39,9 +39,13 @@ def ros_env(monkeypatch):
 # one at a time; the rest on two pytest-xdist workers): realtime runs (their schedule
 # and latencies are what they check), busy-loop runs, the realtime bridge, and runs
 # that pick their own ROS domain (another worker's test may hold its domain unlocked
-# while its run starts). Found by the test's source, so a new realtime test is serial
-# without anyone remembering to mark it; @pytest.mark.serial marks one by hand.
-SERIAL_WORDS = ("realtime", "two_busy_loops", '!= "ROS_DOMAIN_ID"')
+# while its run starts), and runs with a controller of the user's own (its keep-last
+# writer loses what a starved observer did not take in time: 105 of 1001 commands at
+# rig_monitor with another graph test beside it; the run says so, exit 3). Found by
+# the test's source, so a new realtime test is serial without anyone remembering to
+# mark it; @pytest.mark.serial marks one by hand.
+SERIAL_WORDS = ("realtime", "two_busy_loops", '!= "ROS_DOMAIN_ID"', "--controller-cmd",
+                '"--controller"', "controller_cmd(")
 SERIAL_MODULES = ("test_bridge_node.py",)
 
 
