@@ -112,6 +112,16 @@ order=()
 trap 'interrupted=1' INT TERM
 trap 'stop' EXIT
 alive() { [ -n "${pid[$1]:-}" ] && kill -0 "${pid[$1]}" 2>/dev/null; }
+reap() {  # reap NAME: collect its ended process; any exit but 0 (and 130, our SIGINT,
+  # which is how the controller and converter stop) fails the run, named once
+  local code
+  wait "${pid[$1]}" 2>/dev/null
+  code=$?
+  pid[$1]=""
+  if [ "$code" != 0 ] && [ "$code" != 130 ] && [ "$code" != 127 ]; then
+    case " ${failed[*]} " in *" $1 "*) ;; *) failed+=("$1 (exit $code)") ;; esac
+  fi
+}
 # As ros2 launch stops a process: SIGINT, SIGTERM if it is still there SIGTERM_AFTER_S
 # later, SIGKILL at SIGKILL_AFTER_S. (A plain rclpy node sometimes sleeps on in
 # rcl_wait after its SIGINT: 1 run in ~13 here beside a busy loop; our nodes take
@@ -577,12 +587,7 @@ while alive "$plant_node"; do
 done
 # The plant's exit now: a plant that failed ends a run that the observers will never
 # see whole (nothing below waits for them to catch up).
-if [ -n "${pid[$plant_node]:-}" ] && ! alive "$plant_node"; then
-  wait "${pid[$plant_node]}"
-  code=$?
-  pid[$plant_node]=""
-  [ "$code" = 0 ] || [ "$code" = 130 ] || failed+=("$plant_node (exit $code)")
-fi
+[ -n "${pid[$plant_node]:-}" ] && ! alive "$plant_node" && reap "$plant_node"
 # A controller of the user's own does not wait, when stopped, until its readers have
 # acknowledged what it sent (ours do): in lockstep give the observers time to catch
 # up first. rig_monitor stops by itself once it has every sample, command and torque
@@ -599,13 +604,7 @@ fi
 # readers have acknowledged what it sent, so the observers get everything there is.
 stop
 for name in "${order[@]}"; do
-  [ -n "${pid[$name]:-}" ] || continue
-  wait "${pid[$name]}" 2>/dev/null
-  code=$?
-  # 130 = ended by our SIGINT, which is how the controller and converter stop
-  if [ "$code" != 0 ] && [ "$code" != 130 ] && [ "$code" != 127 ]; then
-    case " ${failed[*]} " in *" $name "*) ;; *) failed+=("$name (exit $code)") ;; esac
-  fi
+  [ -n "${pid[$name]:-}" ] && reap "$name"
 done
 
 # The run's check: what every node sent and received, topic by topic.

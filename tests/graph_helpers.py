@@ -18,8 +18,8 @@ LOG_TAIL_LINES = 12
 
 def new_domain_id():
     """1..100 (larger ids reach Linux's ephemeral ports), distinct within a session (and
-    between pytest-xdist's workers) and not held by a run_rig.sh on this host at the time (its lock per id), which would
-    refuse it."""
+    between pytest-xdist's workers) and not held by a run_rig.sh on this host at the
+    time (its lock per id), which would refuse it."""
     lock_dir = os.environ.get("RIG_DOMAIN_LOCK_DIR", "/tmp/rig_ros_domains")
     # pytest-xdist's workers (make test) each take their own residue class of the ids,
     # so that two tests running at once never pick the same one

@@ -111,11 +111,6 @@ def compiled(kernel):
     return kernel
 
 
-def jit_enabled():
-    """True when the kernels run compiled (numba installed and not disabled)."""
-    return _load_numba() is not None
-
-
 def njit(function):
     """Compile ``function`` with numba (nopython, cached) when available: at once if
     numba is loaded, else at the first use of any kernel."""
@@ -132,8 +127,8 @@ def direct(kernel, *args):
     once per sample (control_step 9 us, 3.6 us direct; plant_step 3.1, 1.7). The very
     same machine code runs; the caller must pass arguments of those same types.
     Without numba: the function itself."""
-    kernel = compiled(kernel)
-    if _load_numba() is None or not isinstance(kernel, _numba.core.dispatcher.Dispatcher):
+    kernel = compiled(kernel)  # (numba is loaded now if the kernel is one of ours)
+    if _numba is None or not isinstance(kernel, _numba.core.dispatcher.Dispatcher):
         return kernel
     kernel(*args)
     overload = kernel.overloads.get(tuple(kernel.typeof_pyval(a) for a in args))

@@ -78,7 +78,6 @@ class RigSimNode(Node):
         self.start_ns = None     # realtime: the first sample's stamp
         self.samples_run = 0     # samples published (each once)
         self.stats = {}          # realtime: timing statistics
-        self.last_torque_wait_ms = 0.0  # realtime: how long the run waited for its last torque
         self.failure = None      # why the run ended early (for the run's check), or None
 
     def status(self):
@@ -288,21 +287,22 @@ class RigSimNode(Node):
             self.stamp = start_ns + k * self.h_ns
             self.publish_sample(self.stamp)
             self.diagnostics.tick()
-        self.take_last_late_torque(start_ns + (n - 2) * self.h_ns)
-        self.timing(late_ticks, late_torques, self.samples_run)
+        waited_ms = self.take_last_late_torque(start_ns + (n - 2) * self.h_ns)
+        self.timing(late_ticks, late_torques, self.samples_run, waited_ms)
         return 0
 
     def take_last_late_torque(self, due):
         """A torque late for the last step is still the run's: wait for it (at most
         last_torque_grace_s), so that the check counts it late, as any other late torque,
-        and not missing (it came 5-50 ms after the end on a loaded host)."""
+        and not missing (it came 5-50 ms after the end on a loaded host). Returns the
+        wall ms it waited."""
         if self.samples_run < self.params.n_samples or due <= self.newest_torque:
-            return
+            return 0.0
         started = time.monotonic()
         grace_end = started + self.settings["last_torque_grace_s"]
         self.inbox.spin_until(lambda: due <= self.newest_torque or time.monotonic() >= grace_end,
                               deadline=grace_end)
-        self.last_torque_wait_ms = (time.monotonic() - started) * 1e3
+        return (time.monotonic() - started) * 1e3
 
     def report(self):
         """What run_rig.sh's check reads (with the inbox's counts): the samples run."""
@@ -313,7 +313,7 @@ class RigSimNode(Node):
                 "first_rejected": dict(self.rejections.first), "failure": self.failure,
                 **self.stats}
 
-    def timing(self, late_ticks, late_torques, samples):
+    def timing(self, late_ticks, late_torques, samples, last_torque_wait_ms):
         delay_ns = round(self.params.actuator.delay_s * 1e9)
         latency_ms = np.array([(arrival - stamp) / 1e6 for stamp, arrival in self.arrivals])
         stats = {"samples": samples, "rate_hz": 1.0 / self.h_s, "late_ticks": late_ticks,
@@ -322,7 +322,7 @@ class RigSimNode(Node):
                  "latency_p99_ms": float(np.percentile(latency_ms, 99)) if latency_ms.size else None,
                  "latency_max_ms": float(latency_ms.max()) if latency_ms.size else None,
                  "rejected_torques": self.rejections.total,
-                 "last_torque_wait_ms": self.last_torque_wait_ms}
+                 "last_torque_wait_ms": last_torque_wait_ms}
         self.get_logger().info("realtime run done: " + json.dumps(stats))
         self.stats = stats
 
