@@ -137,12 +137,15 @@ def test_a_second_writer_of_the_runs_node_is_rejected(tmp_path, ros_env):
     this domain): its samples are held while ours is alive, then rejected; the run
     fails naming it, and its samples changed nothing."""
     run = start_rig(tmp_path, ros_env, "--scenario", "fig8a", *LONG)
+    # (the impostor once the run's own is running: one there first is the writer the
+    # run's readers take, and then ours is the one refused: the run hangs, ends by its
+    # --timeout, exit 1. Seen with another graph test beside it.)
+    assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(ros_env["ROS_DOMAIN_ID"]))
     impostor = rclpy.create_node("rig_sim_node", context=context)
     publisher = impostor.create_publisher(JointState, contract.ENCODERS, contract.rig_qos())
     try:
-        assert run.wait_for_log("rig_sim_node", "lockstep run:", timeout=90)
         deadline = time.monotonic() + 30
         while publisher.get_subscription_count() < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
