@@ -164,6 +164,10 @@ def test_a_second_writer_of_the_runs_node_is_rejected(tmp_path, ros_env):
     assert_same_samples(run.samples, reference, tolerance=1e-12)
 
 
+# serial: when the kill lands in sim time depends on the wall time it takes (the
+# predictive observer restarted later converged to 1.0e-5 N m, not to the offline run's
+# torques, with another graph test beside it)
+@pytest.mark.serial
 @pytest.mark.parametrize("node, resumed, controller", [
     ("smc_controller_node", ("rig_sim_node", "publishing again"), ()),
     ("actuator_node", ("smc_controller_node", "publishing the last"), ()),
@@ -236,6 +240,7 @@ def test_a_reader_joining_mid_run_gets_repeats_that_change_nothing(tmp_path, ros
     assert_same_samples(run.samples, reference, tolerance=1e-12)
 
 
+@pytest.mark.serial  # (once, with another graph test beside it: exit 0 and no metrics on stdout)
 def test_the_lockstep_monitor_reports_what_never_came_when_it_is_stopped(tmp_path, ros_env):
     """A command lost with a node killed mid-run: the monitor waits for it (it never
     ends a run) until it is stopped, then says what is missing."""
